@@ -1,0 +1,29 @@
+//! Checkpoints: the full engine state (particles in slot order, neighbour list with
+//! contact history, walls, step, time, configuration) as bytes, for a bit-for-bit
+//! restart.
+use crate::error::{Error, Result};
+use crate::sim::Engine;
+
+/// Magic header of checkpoint byte strings.
+const MAGIC: &[u8; 8] = b"GFCKPT01";
+
+impl Engine {
+    /// Serialise the whole state.
+    pub fn to_checkpoint(&self) -> Result<Vec<u8>> {
+        let mut out = MAGIC.to_vec();
+        bincode::serialize_into(&mut out, self).map_err(|e| Error::Checkpoint(e.to_string()))?;
+        Ok(out)
+    }
+
+    /// Restore a state written by [`Engine::to_checkpoint`]; `threads` as in
+    /// [`Engine::set_threads`].
+    pub fn from_checkpoint(bytes: &[u8], threads: usize) -> Result<Engine> {
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(Error::Checkpoint("not a grainflow checkpoint (bad header)".into()));
+        }
+        let mut e: Engine =
+            bincode::deserialize(&bytes[8..]).map_err(|e| Error::Checkpoint(e.to_string()))?;
+        e.set_threads(threads)?;
+        Ok(e)
+    }
+}

@@ -1,0 +1,180 @@
+//! Engine configuration, as sent by the Python layer (JSON) or built in Rust.
+//!
+//! Values are checked when the engine is built ([`crate::Engine::new`]); each error
+//! names the key with the scenario's spelling.
+use serde::{Deserialize, Serialize};
+
+/// Simulation box.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DomainConfig {
+    /// Lower corner (m).
+    pub lo: [f64; 3],
+    /// Upper corner (m).
+    pub hi: [f64; 3],
+    /// Periodicity per axis.
+    pub periodic: [bool; 3],
+}
+
+/// A material: density and elastic constants.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialConfig {
+    /// Name used by particles and walls.
+    pub name: String,
+    /// Density (kg/m^3; kg/m^2 per unit thickness in 2D).
+    pub density: f64,
+    /// Young's modulus (Pa).
+    pub youngs_modulus: f64,
+    /// Poisson ratio (-1 < nu < 0.5).
+    pub poisson_ratio: f64,
+}
+
+/// Normal force law.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum NormalKind {
+    /// Linear spring-dashpot, F = k delta - c v_n.
+    Linear,
+    /// Hertz, F = k_h sqrt(R*) delta^(3/2) plus viscous damping.
+    Hertz,
+}
+
+/// Tangential force law.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentialKind {
+    /// No tangential force.
+    None,
+    /// Kinetic friction, seed 000 model I: F_t = -min(c_t |v_t|, mu F_n) t.
+    Kinetic,
+    /// Linear spring with history and Coulomb limit (Cundall-Strack, model II).
+    LinearHistory,
+    /// Mindlin (no-slip) spring k_t = k_t0 sqrt(R* delta) with history and Coulomb limit.
+    Mindlin,
+}
+
+/// The contact model: normal, damping, tangential, friction.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactConfig {
+    /// Normal law.
+    pub normal: NormalKind,
+    /// Linear: k (N/m). Hertz: k_h (Pa) so that F = k_h sqrt(R* delta) delta;
+    /// `None` gives the Hertz value 4/3 E*.
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// Linear: c (kg/s). Hertz: gamma_n (1/(m s)), F_d = -gamma_n m* sqrt(R* delta) v_n.
+    #[serde(default)]
+    pub damping: Option<f64>,
+    /// Coefficient of restitution, mapped exactly onto the damping (0 < e <= 1).
+    #[serde(default)]
+    pub restitution: Option<f64>,
+    /// Tangential law.
+    pub tangential: TangentialKind,
+    /// Linear history: k_t (N/m, default 2/7 k). Mindlin: k_t0 (Pa), default 8 G*.
+    #[serde(default)]
+    pub tangential_stiffness: Option<f64>,
+    /// Kinetic and linear history: c_t (kg/s). Mindlin: gamma_t (1/(m s)).
+    #[serde(default)]
+    pub tangential_damping: Option<f64>,
+    /// Coulomb friction coefficient mu.
+    #[serde(default)]
+    pub friction: f64,
+    /// Per material pair overrides.
+    #[serde(default)]
+    pub pairs: Vec<PairOverride>,
+}
+
+/// Override of friction and/or restitution for one pair of materials.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PairOverride {
+    /// The two material names.
+    pub materials: [String; 2],
+    /// Friction coefficient for this pair.
+    #[serde(default)]
+    pub friction: Option<f64>,
+    /// Restitution for this pair.
+    #[serde(default)]
+    pub restitution: Option<f64>,
+}
+
+/// How a wall moves.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum MotionConfig {
+    /// Fixed.
+    Fixed,
+    /// Constant velocity (m/s).
+    Velocity {
+        /// Velocity vector.
+        velocity: [f64; 3],
+    },
+    /// Sinusoidal displacement A sin(2 pi f t).
+    Oscillation {
+        /// Amplitude vector A (m).
+        amplitude: [f64; 3],
+        /// Frequency f (Hz).
+        frequency: f64,
+    },
+}
+
+/// An infinite plane wall.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WallConfig {
+    /// A point on the plane at t = 0 (m).
+    pub point: [f64; 3],
+    /// Normal pointing into the region where particles live.
+    pub normal: [f64; 3],
+    /// Material name.
+    pub material: String,
+    /// Motion law.
+    #[serde(default = "fixed")]
+    pub motion: MotionConfig,
+}
+
+fn fixed() -> MotionConfig {
+    MotionConfig::Fixed
+}
+
+/// Everything the engine needs besides the particles.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EngineConfig {
+    /// 2 (discs) or 3 (spheres).
+    pub dimension: u32,
+    /// The box.
+    pub domain: DomainConfig,
+    /// Gravity (m/s^2).
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// Background damping rate gamma_b (1/s): force -gamma_b m v, torque -gamma_b I w.
+    #[serde(default)]
+    pub background_damping: f64,
+    /// Materials.
+    pub materials: Vec<MaterialConfig>,
+    /// Contact model.
+    pub contact: ContactConfig,
+    /// Walls.
+    #[serde(default)]
+    pub walls: Vec<WallConfig>,
+    /// Time step (s); `None` = automatic, a fraction [`crate::sim::DT_AUTO_FRACTION`]
+    /// of the shortest contact time.
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// Verlet skin (m); `None` = 0.2 times the smallest diameter... see docs.
+    #[serde(default)]
+    pub skin: Option<f64>,
+    /// Largest initial overlap accepted, as a fraction of the smaller radius.
+    #[serde(default = "default_overlap")]
+    pub max_initial_overlap: f64,
+    /// Worker threads (0 = all cores).
+    #[serde(default)]
+    pub threads: usize,
+}
+
+fn default_overlap() -> f64 {
+    0.05
+}

@@ -1,0 +1,368 @@
+//! Contact laws: a normal law with its damping, a tangential law, Coulomb friction.
+//!
+//! Laws are composed per pair of materials into a [`PairLaw`] table (closed enums,
+//! statically dispatched in the force loop). Sign conventions: `n` is the unit vector
+//! from j to i, `delta > 0` the overlap, `vrel` the velocity of i's contact point
+//! relative to j's. The force returned acts on i.
+use crate::config::{ContactConfig, MaterialConfig, NormalKind, TangentialKind};
+use crate::error::{check_nonneg, check_positive, Error, Result};
+use crate::vec3::*;
+use serde::{Deserialize, Serialize};
+
+/// The composed law of one pair of materials, with parameters resolved.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct PairLaw {
+    /// Normal law.
+    pub normal: NormalKind,
+    /// Linear: k (N/m). Hertz: k_h (Pa), F_el = k_h sqrt(R* delta) delta.
+    pub kn: f64,
+    /// Absolute damping: linear c (kg/s); Hertz gamma_n (1/(m s)) times m* sqrt(R* delta).
+    pub cn_abs: f64,
+    /// Relative damping: multiplies sqrt(m* k_eff) (linear k_eff = k; Hertz k_h sqrt(R* delta)).
+    pub cn_rel: f64,
+    /// Tangential law.
+    pub tangential: TangentialKind,
+    /// Linear history: k_t (N/m). Mindlin: k_t0 (Pa), k_t = k_t0 sqrt(R* delta).
+    pub kt: f64,
+    /// Kinetic / linear history: c_t (kg/s). Mindlin: gamma_t (1/(m s)) times m* sqrt(R* delta).
+    pub ct: f64,
+    /// Friction coefficient.
+    pub mu: f64,
+}
+
+/// Effective Young's modulus E* = 1 / ((1-nu1^2)/E1 + (1-nu2^2)/E2).
+pub fn effective_youngs(a: &MaterialConfig, b: &MaterialConfig) -> f64 {
+    1.0 / ((1.0 - a.poisson_ratio.powi(2)) / a.youngs_modulus
+        + (1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus)
+}
+
+/// Effective shear modulus G* = 1 / ((2-nu1)/G1 + (2-nu2)/G2), G = E / (2 (1 + nu)).
+pub fn effective_shear(a: &MaterialConfig, b: &MaterialConfig) -> f64 {
+    let ga = a.youngs_modulus / (2.0 * (1.0 + a.poisson_ratio));
+    let gb = b.youngs_modulus / (2.0 * (1.0 + b.poisson_ratio));
+    1.0 / ((2.0 - a.poisson_ratio) / ga + (2.0 - b.poisson_ratio) / gb)
+}
+
+/// Linear spring-dashpot: the relative damping 2 eta_hat for restitution e, exact:
+/// c = 2 eta_hat sqrt(k m*), eta_hat = -ln e / sqrt(pi^2 + ln^2 e).
+pub fn linear_damping_ratio(e: f64) -> f64 {
+    let l = e.ln();
+    2.0 * (-l) / (std::f64::consts::PI.powi(2) + l * l).sqrt()
+}
+
+/// Restitution and dimensionless contact time of the damped Hertz law
+/// x'' = -x^{3/2} - alpha x^{1/4} x', x(0) = 0, x'(0) = 1, force clamped at zero.
+/// The law is scale free, so e(alpha) holds for every velocity, mass and radius.
+pub fn hertz_restitution(alpha: f64) -> (f64, f64) {
+    let acc = |x: f64, v: f64| -> f64 {
+        let xp = x.max(0.0);
+        let f = xp * xp.sqrt() + alpha * xp.sqrt().sqrt() * v;
+        -f.max(0.0)
+    };
+    let h = 2.0e-4;
+    let (mut x, mut v, mut t) = (0.0f64, 1.0f64, 0.0f64);
+    loop {
+        // RK4 step
+        let k1x = v;
+        let k1v = acc(x, v);
+        let k2x = v + 0.5 * h * k1v;
+        let k2v = acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v);
+        let k3x = v + 0.5 * h * k2v;
+        let k3v = acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v);
+        let k4x = v + h * k3v;
+        let k4v = acc(x + h * k3x, v + h * k3v);
+        let nx = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        let nv = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        if nx <= 0.0 && t > 0.0 {
+            // separation: interpolate the crossing time; velocity is constant once F = 0
+            let frac = x / (x - nx);
+            return (-nv, t + frac * h);
+        }
+        x = nx;
+        v = nv;
+        t += h;
+        if t > 100.0 {
+            return (0.0, t);
+        }
+    }
+}
+
+/// Invert [`hertz_restitution`]: the alpha that gives restitution `e` (bisection).
+pub fn hertz_alpha_for_restitution(e: f64) -> f64 {
+    if e >= 1.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    while hertz_restitution(hi).0 > e {
+        hi *= 2.0;
+        if hi > 1.0e4 {
+            break;
+        }
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if hertz_restitution(mid).0 > e {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Resolve the contact table for every pair of materials (`n x n`, symmetric).
+pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<PairLaw>> {
+    check_nonneg("contact.friction", c.friction)?;
+    if let Some(k) = c.stiffness {
+        check_positive("contact.stiffness", k)?;
+    }
+    if let Some(d) = c.damping {
+        check_nonneg("contact.damping", d)?;
+    }
+    if c.damping.is_some() && c.restitution.is_some() {
+        return Err(Error::invalid(
+            "contact.damping",
+            c.damping.unwrap(),
+            "give either damping or restitution, not both",
+        ));
+    }
+    let check_e = |key: &str, e: f64| -> Result<f64> {
+        if !(e.is_finite() && e > 0.0 && e <= 1.0) {
+            return Err(Error::invalid(key, e, "restitution must be in (0, 1]"));
+        }
+        Ok(e)
+    };
+    if let Some(e) = c.restitution {
+        check_e("contact.restitution", e)?;
+    }
+    if let Some(k) = c.tangential_stiffness {
+        check_positive("contact.tangential_stiffness", k)?;
+    }
+    if let Some(d) = c.tangential_damping {
+        check_nonneg("contact.tangential_damping", d)?;
+    }
+    if c.normal == NormalKind::Linear && c.stiffness.is_none() {
+        return Err(Error::invalid(
+            "contact.stiffness",
+            "missing",
+            "the linear law needs a stiffness (N/m)",
+        ));
+    }
+    if c.tangential == TangentialKind::LinearHistory
+        && c.tangential_stiffness.is_none()
+        && c.normal == NormalKind::Hertz
+    {
+        return Err(Error::invalid(
+            "contact.tangential_stiffness",
+            "missing",
+            "linear_history with a Hertz normal law needs tangential_stiffness (N/m)",
+        ));
+    }
+    let n = mats.len();
+    let idx = |name: &str, key: &str| -> Result<usize> {
+        mats.iter()
+            .position(|m| m.name == name)
+            .ok_or_else(|| Error::invalid(key, name, "no material of that name"))
+    };
+    let mut over_mu = vec![None; n * n];
+    let mut over_e = vec![None; n * n];
+    for (p, o) in c.pairs.iter().enumerate() {
+        let a = idx(&o.materials[0], &format!("contact.pairs[{p}].materials"))?;
+        let b = idx(&o.materials[1], &format!("contact.pairs[{p}].materials"))?;
+        if let Some(mu) = o.friction {
+            check_nonneg(&format!("contact.pairs[{p}].friction"), mu)?;
+            over_mu[a * n + b] = Some(mu);
+            over_mu[b * n + a] = Some(mu);
+        }
+        if let Some(e) = o.restitution {
+            check_e(&format!("contact.pairs[{p}].restitution"), e)?;
+            over_e[a * n + b] = Some(e);
+            over_e[b * n + a] = Some(e);
+        }
+    }
+    let mut table = Vec::with_capacity(n * n);
+    for a in 0..n {
+        for b in 0..n {
+            let (ma, mb) = (&mats[a], &mats[b]);
+            let estar = effective_youngs(ma, mb);
+            let gstar = effective_shear(ma, mb);
+            let e = over_e[a * n + b].or(c.restitution);
+            let (kn, cn_abs, cn_rel) = match c.normal {
+                NormalKind::Linear => {
+                    let k = c.stiffness.unwrap();
+                    match e {
+                        Some(e) => (k, 0.0, linear_damping_ratio(e)),
+                        None => (k, c.damping.unwrap_or(0.0), 0.0),
+                    }
+                }
+                NormalKind::Hertz => {
+                    let k = c.stiffness.unwrap_or(4.0 / 3.0 * estar);
+                    match e {
+                        Some(e) => (k, 0.0, hertz_alpha_for_restitution(e)),
+                        None => (k, c.damping.unwrap_or(0.0), 0.0),
+                    }
+                }
+            };
+            let (kt, ct) = match c.tangential {
+                TangentialKind::None => (0.0, 0.0),
+                TangentialKind::Kinetic => {
+                    let ct = c.tangential_damping.ok_or_else(|| {
+                        Error::invalid(
+                            "contact.tangential_damping",
+                            "missing",
+                            "kinetic friction needs tangential_damping c_t (kg/s): F_t = -min(c_t |v_t|, mu F_n)",
+                        )
+                    })?;
+                    (0.0, ct)
+                }
+                TangentialKind::LinearHistory => (
+                    c.tangential_stiffness.unwrap_or(2.0 / 7.0 * kn),
+                    c.tangential_damping.unwrap_or(0.0),
+                ),
+                TangentialKind::Mindlin => (
+                    c.tangential_stiffness.unwrap_or(8.0 * gstar),
+                    c.tangential_damping.unwrap_or(0.0),
+                ),
+            };
+            table.push(PairLaw {
+                normal: c.normal,
+                kn,
+                cn_abs,
+                cn_rel,
+                tangential: c.tangential,
+                kt,
+                ct,
+                mu: over_mu[a * n + b].unwrap_or(c.friction),
+            });
+        }
+    }
+    Ok(table)
+}
+
+/// Output of one contact evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactForce {
+    /// Normal force magnitude (positive = repulsive); along n on i.
+    pub fn_mag: f64,
+    /// Tangential force on i.
+    pub ft: V3,
+}
+
+/// Evaluate the law for one touching pair and update its tangential history.
+///
+/// `hist` is the accumulated tangential displacement of i relative to j (m).
+#[inline(always)]
+pub fn evaluate(
+    law: &PairLaw,
+    delta: f64,
+    n: V3,
+    vrel: V3,
+    m_eff: f64,
+    r_eff: f64,
+    hist: &mut V3,
+    dt: f64,
+) -> ContactForce {
+    let vn = dot(vrel, n);
+    let vt = sub(vrel, scale(n, vn));
+    let sq = (r_eff * delta).sqrt();
+    let fn_mag = match law.normal {
+        NormalKind::Linear => {
+            let c = law.cn_abs + law.cn_rel * (m_eff * law.kn).sqrt();
+            law.kn * delta - c * vn
+        }
+        NormalKind::Hertz => {
+            let ks = law.kn * sq;
+            let c = law.cn_abs * m_eff * sq + law.cn_rel * (m_eff * ks).sqrt();
+            (ks * delta - c * vn).max(0.0)
+        }
+    };
+    let ft = match law.tangential {
+        TangentialKind::None => [0.0; 3],
+        TangentialKind::Kinetic => {
+            let vt_mag = norm(vt);
+            if vt_mag > 0.0 {
+                let f = (law.ct * vt_mag).min(law.mu * fn_mag.max(0.0));
+                scale(vt, -f / vt_mag)
+            } else {
+                [0.0; 3]
+            }
+        }
+        TangentialKind::LinearHistory | TangentialKind::Mindlin => {
+            let (kt, ct) = if law.tangential == TangentialKind::Mindlin {
+                (law.kt * sq, law.ct * m_eff * sq)
+            } else {
+                (law.kt, law.ct)
+            };
+            // rotate the stored displacement into the current tangent plane, keep |xi|
+            let h = *hist;
+            let h2 = norm2(h);
+            let mut xi = sub(h, scale(n, dot(h, n)));
+            let x2 = norm2(xi);
+            if x2 > 0.0 {
+                xi = scale(xi, (h2 / x2).sqrt());
+            }
+            xi = add(xi, scale(vt, dt));
+            let mut f = [
+                -kt * xi[0] - ct * vt[0],
+                -kt * xi[1] - ct * vt[1],
+                -kt * xi[2] - ct * vt[2],
+            ];
+            let fmax = law.mu * fn_mag.max(0.0);
+            let f2 = norm2(f);
+            if f2 > fmax * fmax {
+                let s = if f2 > 0.0 { fmax / f2.sqrt() } else { 0.0 };
+                f = scale(f, s);
+                // xi consistent with the capped force (Cundall-Strack slip)
+                xi = if kt > 0.0 {
+                    scale(add(f, scale(vt, ct)), -1.0 / kt)
+                } else {
+                    [0.0; 3]
+                };
+            }
+            *hist = xi;
+            f
+        }
+    };
+    ContactForce { fn_mag, ft }
+}
+
+/// Elastic energy stored in a contact (J): normal part plus tangential spring.
+#[inline]
+pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: V3) -> f64 {
+    let sq = (r_eff * delta).sqrt();
+    let en = match law.normal {
+        NormalKind::Linear => 0.5 * law.kn * delta * delta,
+        NormalKind::Hertz => 0.4 * law.kn * sq * delta * delta,
+    };
+    let kt = match law.tangential {
+        TangentialKind::LinearHistory => law.kt,
+        TangentialKind::Mindlin => law.kt * sq,
+        _ => 0.0,
+    };
+    en + 0.5 * kt * norm2(hist)
+}
+
+/// Collision time of a pair hitting at relative normal speed `v` (undamped Hertz, or
+/// the damped linear law where the speed does not matter).
+pub fn contact_time(law: &PairLaw, m_eff: f64, r_eff: f64, v: f64) -> f64 {
+    match law.normal {
+        NormalKind::Linear => {
+            let c = law.cn_abs + law.cn_rel * (m_eff * law.kn).sqrt();
+            let w0 = law.kn / m_eff;
+            let eta = c / (2.0 * m_eff);
+            let w2 = w0 - eta * eta;
+            if w2 > 0.0 {
+                std::f64::consts::PI / w2.sqrt()
+            } else {
+                std::f64::consts::PI / w0.sqrt()
+            }
+        }
+        NormalKind::Hertz => {
+            // F = K delta^{3/2}, K = k_h sqrt(R*): delta_max = (5 m* v^2 / (4 K))^{2/5},
+            // t_c = 2.9432 delta_max / v.
+            let k = law.kn * r_eff.sqrt();
+            let dmax = (1.25 * m_eff * v * v / k).powf(0.4);
+            2.943_2 * dmax / v
+        }
+    }
+}

@@ -1,0 +1,25 @@
+//! grainflow-core: the engines of grainflow, in pure Rust (no Python).
+//!
+//! The soft-sphere engine ([`sim::Engine`]) integrates spheres (3D) or discs (2D)
+//! interacting through composed contact laws ([`contact`]) in a box with periodicity
+//! per axis ([`domain`]), with plane walls ([`wall`]), gravity and background damping.
+//! Neighbours come from a cell grid and a Verlet list with a skin ([`neighbor`]).
+//! A run is bit-for-bit independent of the number of threads and restartable bit for
+//! bit from a checkpoint ([`checkpoint`]).
+#![warn(missing_docs)]
+
+pub mod checkpoint;
+pub mod config;
+pub mod contact;
+pub mod domain;
+pub mod error;
+pub mod neighbor;
+pub mod observe;
+pub mod sim;
+pub mod state;
+pub mod vec3;
+pub mod wall;
+
+pub use config::EngineConfig;
+pub use error::{Error, Result};
+pub use sim::Engine;

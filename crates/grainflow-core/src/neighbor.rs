@@ -1,0 +1,291 @@
+//! Neighbour search: a cell grid, a half Verlet list with a skin, spatial sorting.
+//!
+//! The list holds every pair (i < j by slot) whose surfaces are closer than the skin.
+//! It is rebuilt when a particle has moved more than half the skin since the last
+//! build. At a rebuild the particles are first sorted by cell (cache locality), and the
+//! tangential history of surviving pairs is carried over, flipped when i and j swap.
+use crate::domain::Domain;
+use crate::state::ParticleSet;
+use crate::vec3::*;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Per-pair data stored beside the list.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+pub struct PairData {
+    /// Tangential history: displacement of i relative to j in the tangent plane (m).
+    pub hist: V3,
+    /// Force on i from j of the last evaluation (N); zero when not touching.
+    pub force: V3,
+    /// n x F_t of the last evaluation; torque on i is -R_i times it, on j -R_j times it.
+    pub cross: V3,
+}
+
+/// The half Verlet list in compressed rows, with a reverse index.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct NeighborList {
+    /// Skin (m).
+    pub skin: f64,
+    /// Row starts, length N + 1.
+    pub row_start: Vec<u32>,
+    /// Neighbour slot of each pair (j > i).
+    pub j: Vec<u32>,
+    /// Per pair data.
+    pub pairs: Vec<PairData>,
+    /// Reverse index starts, length N + 1: pairs where the particle is the j.
+    pub rev_start: Vec<u32>,
+    /// Pair indices of the reverse index.
+    pub rev_pair: Vec<u32>,
+    /// Positions at the last build.
+    pub ref_pos: Vec<V3>,
+    /// Number of builds so far.
+    pub builds: u64,
+}
+
+/// Cell grid geometry for one build.
+struct Grid {
+    n: [usize; 3],
+    lo: V3,
+    inv: V3,
+    periodic: [bool; 3],
+}
+
+impl Grid {
+    fn new(domain: &Domain, p: &ParticleSet, cutoff: f64, dimension: u32) -> Grid {
+        let axes = if dimension == 2 { 2 } else { 3 };
+        let mut lo = [0.0; 3];
+        let mut ext = [0.0; 3];
+        for a in 0..axes {
+            let (l, h) = if domain.periodic[a] {
+                (domain.lo[a], domain.hi[a])
+            } else {
+                let mut mn = f64::INFINITY;
+                let mut mx = f64::NEG_INFINITY;
+                for x in &p.pos {
+                    mn = mn.min(x[a]);
+                    mx = mx.max(x[a]);
+                }
+                (mn, mx.max(mn + cutoff))
+            };
+            lo[a] = l;
+            ext[a] = h - l;
+        }
+        // at most ~2 cells per particle: grow the cell if needed
+        let limit = (2 * p.len().max(1) + 64) as f64;
+        let mut size = cutoff;
+        let mut n = [1usize; 3];
+        loop {
+            for a in 0..axes {
+                n[a] = ((ext[a] / size).floor().max(1.0) as usize).min(1 << 20);
+            }
+            if (n[0] * n[1] * n[2]) as f64 <= limit {
+                break;
+            }
+            size *= 1.5;
+        }
+        let mut inv = [0.0; 3];
+        for a in 0..axes {
+            inv[a] = n[a] as f64 / ext[a];
+        }
+        Grid { n, lo, inv, periodic: domain.periodic }
+    }
+
+    #[inline]
+    fn coord(&self, x: V3) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for a in 0..3 {
+            let f = ((x[a] - self.lo[a]) * self.inv[a]).floor();
+            let k = if f < 0.0 { 0 } else { f as usize };
+            c[a] = k.min(self.n[a] - 1);
+        }
+        c
+    }
+
+    #[inline]
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
+    }
+
+    /// Unique neighbouring cells (including itself) of cell c, ascending.
+    fn neighbours(&self, c: [usize; 3], out: &mut Vec<usize>) {
+        out.clear();
+        let mut r: [Vec<usize>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for a in 0..3 {
+            let n = self.n[a] as i64;
+            for d in -1i64..=1 {
+                let k = c[a] as i64 + d;
+                let k = if self.periodic[a] {
+                    k.rem_euclid(n)
+                } else if k < 0 || k >= n {
+                    continue;
+                } else {
+                    k
+                };
+                if !r[a].contains(&(k as usize)) {
+                    r[a].push(k as usize);
+                }
+            }
+        }
+        for &z in &r[2] {
+            for &y in &r[1] {
+                for &x in &r[0] {
+                    out.push(self.index([x, y, z]));
+                }
+            }
+        }
+        out.sort_unstable();
+    }
+}
+
+impl NeighborList {
+    /// Largest squared displacement since the last build (minimum image).
+    pub fn max_disp2(&self, domain: &Domain, pos: &[V3]) -> f64 {
+        pos.par_iter()
+            .zip(self.ref_pos.par_iter())
+            .map(|(a, b)| norm2(domain.delta(*a, *b)))
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// True when the list must be rebuilt.
+    pub fn needs_rebuild(&self, domain: &Domain, pos: &[V3]) -> bool {
+        if self.ref_pos.len() != pos.len() {
+            return true;
+        }
+        let h = 0.5 * self.skin;
+        self.max_disp2(domain, pos) > h * h
+    }
+
+    /// Sort the particles by cell and rebuild the list, carrying history over.
+    ///
+    /// `extra` are per-particle arrays of `stride` entries (wall histories) permuted
+    /// together with the particles.
+    pub fn rebuild(
+        &mut self,
+        domain: &Domain,
+        p: &mut ParticleSet,
+        dimension: u32,
+        extra: &mut Vec<V3>,
+        stride: usize,
+    ) {
+        let n = p.len();
+        let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+        let cutoff = 2.0 * rmax + self.skin;
+        let grid = Grid::new(domain, p, cutoff, dimension);
+        let ncell = grid.n[0] * grid.n[1] * grid.n[2];
+        // spatial sort: stable counting sort by cell index
+        let cell_of: Vec<usize> = p.pos.par_iter().map(|x| grid.index(grid.coord(*x))).collect();
+        let mut count = vec![0u32; ncell + 1];
+        for &c in &cell_of {
+            count[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            count[c + 1] += count[c];
+        }
+        let cell_start = count.clone();
+        let mut perm = vec![0usize; n];
+        {
+            let mut fill = count;
+            for (k, &c) in cell_of.iter().enumerate() {
+                perm[fill[c] as usize] = k;
+                fill[c] += 1;
+            }
+        }
+        p.permute(&perm);
+        if stride > 0 {
+            let old = std::mem::take(extra);
+            *extra = Vec::with_capacity(old.len());
+            for &k in &perm {
+                extra.extend_from_slice(&old[k * stride..(k + 1) * stride]);
+            }
+        }
+        // candidate pairs per row (slots are now in cell order)
+        let pos = &p.pos;
+        let rad = &p.radius;
+        let skin = self.skin;
+        let rows: Vec<Vec<u32>> = (0..n)
+            .into_par_iter()
+            .map_init(Vec::new, |nb, i| {
+                let xi = pos[i];
+                let c = grid.coord(xi);
+                grid.neighbours(c, nb);
+                let mut row = Vec::new();
+                for &cell in nb.iter() {
+                    let (s, e) = (cell_start[cell] as usize, cell_start[cell + 1] as usize);
+                    for jj in s.max(i + 1)..e {
+                        let d = domain.delta(xi, pos[jj]);
+                        let rc = rad[i] + rad[jj] + skin;
+                        if norm2(d) < rc * rc {
+                            row.push(jj as u32);
+                        }
+                    }
+                }
+                row.sort_unstable();
+                row
+            })
+            .collect();
+        let mut row_start = Vec::with_capacity(n + 1);
+        row_start.push(0u32);
+        let mut total = 0u32;
+        for r in &rows {
+            total += r.len() as u32;
+            row_start.push(total);
+        }
+        let mut jv = Vec::with_capacity(total as usize);
+        for r in &rows {
+            jv.extend_from_slice(r);
+        }
+        // carry the history over
+        let old_start = std::mem::take(&mut self.row_start);
+        let old_j = std::mem::take(&mut self.j);
+        let old_pairs = std::mem::take(&mut self.pairs);
+        let have_old = old_start.len() == n + 1;
+        let mut pairs = vec![PairData::default(); total as usize];
+        if have_old && !old_pairs.is_empty() {
+            let rs = &row_start;
+            let jv_ref = &jv;
+            let permr = &perm;
+            pairs
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(k, pd)| {
+                    // row of pair k: binary search in row_start
+                    let a = rs.partition_point(|&s| s as usize <= k) - 1;
+                    let b = jv_ref[k] as usize;
+                    let (oa, ob) = (permr[a], permr[b]);
+                    let (lo_, hi_, flip) = if oa < ob { (oa, ob, false) } else { (ob, oa, true) };
+                    let (s, e) = (old_start[lo_] as usize, old_start[lo_ + 1] as usize);
+                    if let Ok(pos_) = old_j[s..e].binary_search(&(hi_ as u32)) {
+                        let h = old_pairs[s + pos_].hist;
+                        pd.hist = if flip { scale(h, -1.0) } else { h };
+                    }
+                });
+        }
+        // reverse index
+        let mut rev_count = vec![0u32; n + 1];
+        for &j in &jv {
+            rev_count[j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            rev_count[i + 1] += rev_count[i];
+        }
+        let rev_start = rev_count.clone();
+        let mut rev_pair = vec![0u32; total as usize];
+        {
+            let mut fill = rev_count;
+            for i in 0..n {
+                for k in row_start[i]..row_start[i + 1] {
+                    let j = jv[k as usize] as usize;
+                    rev_pair[fill[j] as usize] = k;
+                    fill[j] += 1;
+                }
+            }
+        }
+        self.row_start = row_start;
+        self.j = jv;
+        self.pairs = pairs;
+        self.rev_start = rev_start;
+        self.rev_pair = rev_pair;
+        self.ref_pos = p.pos.clone();
+        self.builds += 1;
+    }
+}

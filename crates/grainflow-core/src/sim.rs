@@ -1,0 +1,762 @@
+//! The soft-sphere engine and its step loop (velocity Verlet with rotation).
+use crate::config::{EngineConfig, NormalKind};
+use crate::contact::{self, PairLaw};
+use crate::domain::Domain;
+use crate::error::{check_finite, check_nonneg, check_positive, Error, Result};
+use crate::neighbor::{NeighborList, PairData};
+use crate::state::{mass_inertia, ParticleSet};
+use crate::vec3::*;
+use crate::wall::{Motion, PlaneWall};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Automatic time step: this fraction of the shortest contact time.
+pub const DT_AUTO_FRACTION: f64 = 1.0 / 50.0;
+/// A given time step above this fraction of the shortest contact time is refused.
+pub const DT_MAX_FRACTION: f64 = 1.0 / 10.0;
+/// Particles per parallel work item (fixed, so results do not depend on threads).
+const CHUNK: usize = 512;
+
+/// Particles to add, as parallel arrays.
+#[derive(Debug, Clone, Default)]
+pub struct NewParticles {
+    /// Radii (m).
+    pub radius: Vec<f64>,
+    /// Positions (m).
+    pub position: Vec<V3>,
+    /// Velocities (m/s).
+    pub velocity: Vec<V3>,
+    /// Angular velocities (rad/s).
+    pub angular_velocity: Vec<V3>,
+    /// Material index per particle.
+    pub material: Vec<u32>,
+    /// Frozen flags.
+    pub frozen: Vec<bool>,
+    /// Optional explicit ids (else consecutive from the next free id).
+    pub id: Option<Vec<u64>>,
+}
+
+/// The soft-sphere DEM engine.
+#[derive(Serialize, Deserialize)]
+pub struct Engine {
+    /// The configuration it was built from.
+    pub config: EngineConfig,
+    /// 2 or 3.
+    pub dimension: u32,
+    /// The box.
+    pub domain: Domain,
+    /// Contact laws per material pair, `n_mat * n_mat`.
+    pub table: Vec<PairLaw>,
+    /// Number of materials.
+    pub n_mat: usize,
+    /// Walls.
+    pub walls: Vec<PlaneWall>,
+    /// Gravity.
+    pub gravity: V3,
+    /// Background damping rate (1/s).
+    pub gamma_b: f64,
+    /// Time step (s); 0 until prepared.
+    pub dt: f64,
+    /// Shortest contact time estimate (s); 0 until prepared.
+    pub contact_time: f64,
+    /// Steps done.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// The particles.
+    pub particles: ParticleSet,
+    /// Verlet list and pair data.
+    pub nlist: NeighborList,
+    /// Tangential history per particle and wall (`N * n_walls`).
+    pub wall_hist: Vec<V3>,
+    /// Force on the particle from each wall, last evaluation (`N * n_walls`).
+    pub wall_force: Vec<V3>,
+    /// True once dt, lists and forces are set up.
+    pub prepared: bool,
+    next_id: u64,
+    #[serde(skip)]
+    pool: Option<rayon::ThreadPool>,
+}
+
+fn check_vec(key: &str, v: V3) -> Result<V3> {
+    for (k, x) in v.iter().enumerate() {
+        check_finite(&format!("{key}[{k}]"), *x)?;
+    }
+    Ok(v)
+}
+
+impl Engine {
+    /// Build an engine (no particles yet) from a configuration, checking every value.
+    pub fn new(config: EngineConfig) -> Result<Engine> {
+        let c = &config;
+        if c.dimension != 2 && c.dimension != 3 {
+            return Err(Error::invalid("dimension", c.dimension, "must be 2 or 3"));
+        }
+        check_vec("domain.lo", c.domain.lo)?;
+        check_vec("domain.hi", c.domain.hi)?;
+        let axes = c.dimension as usize;
+        for a in 0..axes {
+            if c.domain.hi[a] <= c.domain.lo[a] {
+                return Err(Error::invalid(
+                    format!("domain.hi[{a}]"),
+                    c.domain.hi[a],
+                    format!("must be above domain.lo[{a}] = {}", c.domain.lo[a]),
+                ));
+            }
+        }
+        let mut periodic = c.domain.periodic;
+        if c.dimension == 2 {
+            periodic[2] = false;
+        }
+        check_vec("gravity.acceleration", c.gravity)?;
+        if c.dimension == 2 && c.gravity[2] != 0.0 {
+            return Err(Error::invalid("gravity.acceleration[2]", c.gravity[2], "must be 0 in 2D"));
+        }
+        check_nonneg("background_damping", c.background_damping)?;
+        if c.materials.is_empty() {
+            return Err(Error::invalid("materials", "[]", "at least one material is needed"));
+        }
+        for (k, m) in c.materials.iter().enumerate() {
+            check_positive(&format!("materials[{k}].density"), m.density)?;
+            check_positive(&format!("materials[{k}].youngs_modulus"), m.youngs_modulus)?;
+            check_finite(&format!("materials[{k}].poisson_ratio"), m.poisson_ratio)?;
+            if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+                return Err(Error::invalid(
+                    format!("materials[{k}].poisson_ratio"),
+                    m.poisson_ratio,
+                    "must lie in (-1, 0.5)",
+                ));
+            }
+            if c.materials[..k].iter().any(|o| o.name == m.name) {
+                return Err(Error::invalid(format!("materials[{k}].name"), &m.name, "duplicate name"));
+            }
+        }
+        let table = contact::build_table(&c.contact, &c.materials)?;
+        let mat_index = |name: &str, key: String| -> Result<u32> {
+            c.materials
+                .iter()
+                .position(|m| m.name == name)
+                .map(|i| i as u32)
+                .ok_or_else(|| Error::invalid(key, name, "no material of that name"))
+        };
+        let mut walls = Vec::new();
+        for (k, w) in c.walls.iter().enumerate() {
+            check_vec(&format!("walls[{k}].point"), w.point)?;
+            check_vec(&format!("walls[{k}].normal"), w.normal)?;
+            if norm(w.normal) == 0.0 {
+                return Err(Error::invalid(format!("walls[{k}].normal"), "[0, 0, 0]", "must be non-zero"));
+            }
+            if c.dimension == 2 && w.normal[2] != 0.0 {
+                return Err(Error::invalid(format!("walls[{k}].normal[2]"), w.normal[2], "must be 0 in 2D"));
+            }
+            let m = mat_index(&w.material, format!("walls[{k}].material"))?;
+            let motion = Motion::from(&w.motion);
+            match motion {
+                Motion::Velocity(v) => {
+                    check_vec(&format!("walls[{k}].motion.velocity"), v)?;
+                }
+                Motion::Oscillation { amplitude, frequency } => {
+                    check_vec(&format!("walls[{k}].motion.amplitude"), amplitude)?;
+                    check_positive(&format!("walls[{k}].motion.frequency"), frequency)?;
+                }
+                Motion::Fixed => {}
+            }
+            walls.push(PlaneWall::new(w.point, w.normal, m, motion));
+        }
+        if let Some(dt) = c.dt {
+            check_positive("dt", dt)?;
+        }
+        if let Some(s) = c.skin {
+            check_positive("neighbor.skin", s)?;
+        }
+        check_positive("max_initial_overlap", c.max_initial_overlap)?;
+        let domain = Domain::new(c.domain.lo, c.domain.hi, periodic);
+        let mut e = Engine {
+            dimension: c.dimension,
+            domain,
+            n_mat: c.materials.len(),
+            table,
+            walls,
+            gravity: c.gravity,
+            gamma_b: c.background_damping,
+            dt: 0.0,
+            contact_time: 0.0,
+            step: 0,
+            time: 0.0,
+            particles: ParticleSet::default(),
+            nlist: NeighborList::default(),
+            wall_hist: Vec::new(),
+            wall_force: Vec::new(),
+            prepared: false,
+            next_id: 0,
+            pool: None,
+            config,
+        };
+        e.set_threads(e.config.threads)?;
+        Ok(e)
+    }
+
+    /// Set the number of worker threads (0 = all cores). Results do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::invalid("threads", threads, e.to_string()))?;
+        self.config.threads = threads;
+        self.pool = Some(pool);
+        Ok(())
+    }
+
+    /// Number of worker threads in use.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map(|p| p.current_num_threads()).unwrap_or(1)
+    }
+
+    /// Index of a material by name.
+    pub fn material_index(&self, name: &str) -> Option<u32> {
+        self.config.materials.iter().position(|m| m.name == name).map(|i| i as u32)
+    }
+
+    /// Add particles; every value is checked (key `particles`, index in the batch).
+    pub fn add_particles(&mut self, np: NewParticles) -> Result<Vec<u64>> {
+        let n = np.radius.len();
+        let lens = [
+            ("position", np.position.len()),
+            ("velocity", np.velocity.len()),
+            ("angular_velocity", np.angular_velocity.len()),
+            ("material", np.material.len()),
+            ("frozen", np.frozen.len()),
+        ];
+        for (k, l) in lens {
+            if l != n {
+                return Err(Error::invalid(
+                    format!("particles.{k}"),
+                    format!("{l} entries"),
+                    format!("expected {n}, one per radius"),
+                ));
+            }
+        }
+        if let Some(ids) = &np.id {
+            if ids.len() != n {
+                return Err(Error::invalid("particles.id", format!("{} entries", ids.len()), format!("expected {n}")));
+            }
+        }
+        let d = &self.domain;
+        for i in 0..n {
+            let r = np.radius[i];
+            check_positive(&format!("particles.radius[{i}]"), r)?;
+            check_vec(&format!("particles.position[{i}]"), np.position[i])?;
+            check_vec(&format!("particles.velocity[{i}]"), np.velocity[i])?;
+            check_vec(&format!("particles.angular_velocity[{i}]"), np.angular_velocity[i])?;
+            for a in 0..self.dimension as usize {
+                let x = np.position[i][a];
+                if !d.periodic[a] && (x < d.lo[a] || x > d.hi[a]) {
+                    return Err(Error::invalid(
+                        format!("particles.position[{i}][{a}]"),
+                        x,
+                        format!("outside the non-periodic box [{}, {}]", d.lo[a], d.hi[a]),
+                    ));
+                }
+            }
+            if self.dimension == 2 {
+                let p = np.position[i];
+                let v = np.velocity[i];
+                let w = np.angular_velocity[i];
+                if p[2] != 0.0 || v[2] != 0.0 || w[0] != 0.0 || w[1] != 0.0 {
+                    return Err(Error::invalid(
+                        format!("particles[{i}]"),
+                        format!("z = {}, vz = {}, wx = {}, wy = {}", p[2], v[2], w[0], w[1]),
+                        "2D discs move in the xy plane and rotate about z",
+                    ));
+                }
+            }
+            if np.material[i] as usize >= self.n_mat {
+                return Err(Error::invalid(format!("particles.material[{i}]"), np.material[i], "no such material"));
+            }
+        }
+        let mut ids = Vec::with_capacity(n);
+        for i in 0..n {
+            let id = match &np.id {
+                Some(v) => v[i],
+                None => self.next_id + i as u64,
+            };
+            ids.push(id);
+        }
+        {
+            let mut all: Vec<u64> = self.particles.id.iter().cloned().chain(ids.iter().cloned()).collect();
+            all.sort_unstable();
+            if let Some(w) = all.windows(2).find(|w| w[0] == w[1]) {
+                return Err(Error::invalid("particles.id", w[0], "duplicate particle id"));
+            }
+        }
+        let p = &mut self.particles;
+        let nw = self.walls.len();
+        for i in 0..n {
+            let mat = &self.config.materials[np.material[i] as usize];
+            let (m, inertia) = mass_inertia(self.dimension, mat.density, np.radius[i]);
+            let fz = np.frozen[i];
+            let mut x = np.position[i];
+            let mut img = [0; 3];
+            d.wrap(&mut x, &mut img);
+            p.id.push(ids[i]);
+            p.pos.push(x);
+            p.vel.push(np.velocity[i]);
+            p.omega.push(np.angular_velocity[i]);
+            p.force.push([0.0; 3]);
+            p.torque.push([0.0; 3]);
+            p.radius.push(np.radius[i]);
+            p.mass.push(m);
+            p.inv_mass.push(if fz { 0.0 } else { 1.0 / m });
+            p.inertia.push(inertia);
+            p.inv_inertia.push(if fz { 0.0 } else { 1.0 / inertia });
+            p.material.push(np.material[i]);
+            p.frozen.push(fz);
+            p.image.push(img);
+        }
+        self.wall_hist.resize(p.len() * nw, [0.0; 3]);
+        self.wall_force.resize(p.len() * nw, [0.0; 3]);
+        self.next_id = self.next_id.max(ids.iter().cloned().max().map(|m| m + 1).unwrap_or(0));
+        self.prepared = false;
+        // invalidate the list (history is kept by id at the next rebuild only when the
+        // slot count is unchanged; new particles force a full rebuild)
+        self.nlist.ref_pos.clear();
+        Ok(ids)
+    }
+
+    /// Slot indices ordered by particle id (the order arrays are shown to users).
+    pub fn order_by_id(&self) -> Vec<usize> {
+        let mut o: Vec<usize> = (0..self.particles.len()).collect();
+        o.sort_unstable_by_key(|&k| self.particles.id[k]);
+        o
+    }
+
+    fn law(&self, a: u32, b: u32) -> &PairLaw {
+        &self.table[a as usize * self.n_mat + b as usize]
+    }
+
+    /// The shortest contact time over the material pairs present (s), with the
+    /// reference impact speed used for Hertz laws.
+    pub fn estimate_contact_time(&self) -> f64 {
+        let p = &self.particles;
+        if p.is_empty() {
+            return f64::INFINITY;
+        }
+        // smallest particle per material
+        let mut rmin = vec![f64::INFINITY; self.n_mat];
+        let mut vmax: f64 = 0.0;
+        for i in 0..p.len() {
+            let m = p.material[i] as usize;
+            rmin[m] = rmin[m].min(p.radius[i]);
+            vmax = vmax.max(norm(p.vel[i]) + norm(p.omega[i]) * p.radius[i]);
+        }
+        let mut lmax: f64 = 0.0;
+        for a in 0..self.dimension as usize {
+            lmax = lmax.max(self.domain.len[a]);
+        }
+        let g = norm(self.gravity);
+        let wmax = self.walls.iter().map(|w| w.max_speed()).fold(0.0, f64::max);
+        let mut vref = (2.0 * vmax).max((2.0 * g * lmax).sqrt()).max(2.0 * wmax);
+        let mut tc = f64::INFINITY;
+        let rho = |m: usize| self.config.materials[m].density;
+        let min_r = rmin.iter().cloned().fold(f64::INFINITY, f64::min);
+        if vref == 0.0 {
+            // nothing moves yet: a speed at which overlaps reach 1% of the radius
+            vref = f64::NAN;
+        }
+        for a in 0..self.n_mat {
+            if !rmin[a].is_finite() {
+                continue;
+            }
+            let (ma, _) = mass_inertia(self.dimension, rho(a), rmin[a]);
+            let mut partners: Vec<(f64, f64, u32)> = Vec::new();
+            for b in 0..self.n_mat {
+                if rmin[b].is_finite() {
+                    let (mb, _) = mass_inertia(self.dimension, rho(b), rmin[b]);
+                    partners.push((ma * mb / (ma + mb), rmin[a] * rmin[b] / (rmin[a] + rmin[b]), b as u32));
+                }
+            }
+            for w in &self.walls {
+                partners.push((ma, rmin[a], w.material));
+            }
+            for (meff, reff, b) in partners {
+                let law = *self.law(a as u32, b);
+                let v = if vref.is_nan() {
+                    // Hertz: v such that delta_max = 0.01 min radius
+                    match law.normal {
+                        NormalKind::Hertz => {
+                            let k = law.kn * reff.sqrt();
+                            let d: f64 = 0.01 * min_r;
+                            (0.8 * k * d.powf(2.5) / meff).sqrt()
+                        }
+                        NormalKind::Linear => 1.0,
+                    }
+                } else {
+                    vref
+                };
+                tc = tc.min(contact::contact_time(&law, meff, reff, v));
+            }
+        }
+        tc
+    }
+
+    /// Set up dt, the neighbour list and the initial forces. Called by the first run.
+    pub fn prepare(&mut self) -> Result<()> {
+        if self.prepared {
+            return Ok(());
+        }
+        let tc = self.estimate_contact_time();
+        self.contact_time = tc;
+        match self.config.dt {
+            Some(dt) => {
+                if tc.is_finite() && dt > DT_MAX_FRACTION * tc {
+                    return Err(Error::invalid(
+                        "dt",
+                        dt,
+                        format!(
+                            "too large: the shortest contact time is {tc:.4e} s, the safe limit is \
+                             t_c/{:.0} = {:.4e} s (automatic: t_c/{:.0} = {:.4e} s)",
+                            1.0 / DT_MAX_FRACTION,
+                            DT_MAX_FRACTION * tc,
+                            1.0 / DT_AUTO_FRACTION,
+                            DT_AUTO_FRACTION * tc
+                        ),
+                    ));
+                }
+                self.dt = dt;
+            }
+            None => {
+                if !tc.is_finite() {
+                    return Err(Error::invalid("dt", "auto", "no particles: cannot choose a time step"));
+                }
+                self.dt = DT_AUTO_FRACTION * tc;
+            }
+        }
+        let p = &self.particles;
+        let rmin = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
+        let skin = self.config.skin.unwrap_or(0.2 * rmin.min(rmax));
+        self.nlist.skin = skin;
+        for a in 0..self.dimension as usize {
+            if self.domain.periodic[a] && self.domain.len[a] < 2.0 * (2.0 * rmax + skin) {
+                return Err(Error::invalid(
+                    format!("domain.hi[{a}]"),
+                    self.domain.hi[a],
+                    format!(
+                        "periodic length {} is shorter than twice the neighbour cutoff {}",
+                        self.domain.len[a],
+                        2.0 * rmax + skin
+                    ),
+                ));
+            }
+        }
+        for w in self.walls.iter_mut() {
+            w.set_time(self.time);
+        }
+        self.rebuild();
+        // initial overlaps
+        let (worst, i, j) = self.max_overlap_fraction();
+        if worst > self.config.max_initial_overlap {
+            return Err(Error::invalid(
+                "particles",
+                format!("overlap of ids {i} and {j} = {worst:.3} of the smaller radius"),
+                format!(
+                    "initial overlaps above max_initial_overlap = {} are refused",
+                    self.config.max_initial_overlap
+                ),
+            ));
+        }
+        let pool = self.pool.take().expect("thread pool");
+        pool.install(|| self.compute_forces(false));
+        self.pool = Some(pool);
+        self.prepared = true;
+        Ok(())
+    }
+
+    fn max_overlap_fraction(&self) -> (f64, u64, u64) {
+        let p = &self.particles;
+        let mut worst = (0.0, 0, 0);
+        for i in 0..p.len() {
+            for k in self.nlist.row_start[i]..self.nlist.row_start[i + 1] {
+                let j = self.nlist.j[k as usize] as usize;
+                let d = norm(self.domain.delta(p.pos[i], p.pos[j]));
+                let delta = p.radius[i] + p.radius[j] - d;
+                let f = delta / p.radius[i].min(p.radius[j]);
+                if f > worst.0 {
+                    worst = (f, p.id[i], p.id[j]);
+                }
+            }
+            for w in &self.walls {
+                let f = (p.radius[i] - w.distance(p.pos[i])) / p.radius[i];
+                if f > worst.0 {
+                    worst = (f, p.id[i], u64::MAX);
+                }
+            }
+        }
+        worst
+    }
+
+    fn rebuild(&mut self) {
+        let nw = self.walls.len();
+        let pool = self.pool.take().expect("thread pool");
+        pool.install(|| {
+            self.nlist.rebuild(&self.domain, &mut self.particles, self.dimension, &mut self.wall_hist, nw);
+            if nw > 0 {
+                // keep the wall forces aligned with the new order (they are recomputed
+                // before use, but observables may read them)
+                self.wall_force = vec![[0.0; 3]; self.particles.len() * nw];
+            }
+        });
+        self.pool = Some(pool);
+    }
+
+    /// Advance `n` steps.
+    pub fn run_steps(&mut self, n: u64) -> Result<()> {
+        self.prepare()?;
+        let pool = self.pool.take().expect("thread pool");
+        let r = (|| {
+            for _ in 0..n {
+                pool.install(|| self.step_once())?;
+            }
+            Ok(())
+        })();
+        self.pool = Some(pool);
+        r
+    }
+
+    fn step_once(&mut self) -> Result<()> {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        // first half kick and drift
+        {
+            let p = &mut self.particles;
+            let d = &self.domain;
+            p.pos
+                .par_chunks_mut(CHUNK)
+                .zip(p.vel.par_chunks_mut(CHUNK))
+                .zip(p.omega.par_chunks_mut(CHUNK))
+                .zip(p.image.par_chunks_mut(CHUNK))
+                .enumerate()
+                .for_each(|(c, (((x, v), w), img))| {
+                    let o = c * CHUNK;
+                    for k in 0..x.len() {
+                        let i = o + k;
+                        let im = p.inv_mass[i];
+                        let ii = p.inv_inertia[i];
+                        let f = p.force[i];
+                        let t = p.torque[i];
+                        for a in 0..3 {
+                            v[k][a] += half * f[a] * im;
+                            w[k][a] += half * t[a] * ii;
+                            x[k][a] += dt * v[k][a];
+                        }
+                        d.wrap(&mut x[k], &mut img[k]);
+                    }
+                });
+        }
+        self.step += 1;
+        self.time = self.step as f64 * dt;
+        let t = self.time;
+        for w in self.walls.iter_mut() {
+            w.set_time(t);
+        }
+        if self.nlist.needs_rebuild(&self.domain, &self.particles.pos) {
+            let pool = self.pool.take();
+            self.nlist.rebuild(&self.domain, &mut self.particles, self.dimension, &mut self.wall_hist, self.walls.len());
+            self.pool = pool;
+        }
+        self.compute_forces(true);
+        // second half kick and finiteness check
+        let p = &mut self.particles;
+        let bad = p
+            .vel
+            .par_chunks_mut(CHUNK)
+            .zip(p.omega.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(c, (v, w))| {
+                let o = c * CHUNK;
+                let mut bad = usize::MAX;
+                for k in 0..v.len() {
+                    let i = o + k;
+                    let im = p.inv_mass[i];
+                    let ii = p.inv_inertia[i];
+                    let f = p.force[i];
+                    let t = p.torque[i];
+                    for a in 0..3 {
+                        v[k][a] += half * f[a] * im;
+                        w[k][a] += half * t[a] * ii;
+                    }
+                    if bad == usize::MAX && !(finite(v[k]) && finite(w[k]) && finite(p.pos[i])) {
+                        bad = i;
+                    }
+                }
+                bad
+            })
+            .min()
+            .unwrap_or(usize::MAX);
+        if bad != usize::MAX {
+            return Err(Error::NonFinite { step: self.step, id: p.id[bad], what: "position or velocity".into() });
+        }
+        Ok(())
+    }
+
+    /// Evaluate every force and torque at the current state.
+    ///
+    /// `update_history`: false for the set-up evaluation (no history increment).
+    pub fn compute_forces(&mut self, update_history: bool) {
+        let dt = if update_history { self.dt } else { 0.0 };
+        let n = self.particles.len();
+        let p = &self.particles;
+        let d = &self.domain;
+        let nl = &mut self.nlist;
+        let table = &self.table;
+        let nm = self.n_mat;
+        // pass 1: pair forces, parallel over rows in fixed chunks
+        {
+            let row_start = &nl.row_start;
+            let jv = &nl.j;
+            let mut slices: Vec<(usize, &mut [PairData])> = Vec::new();
+            let mut rest: &mut [PairData] = &mut nl.pairs;
+            let mut first = 0usize;
+            while first < n {
+                let last = (first + CHUNK).min(n);
+                let len = (row_start[last] - row_start[first]) as usize;
+                let (a, b) = rest.split_at_mut(len);
+                slices.push((first, a));
+                rest = b;
+                first = last;
+            }
+            slices.into_par_iter().for_each(|(first, chunk)| {
+                let last = (first + CHUNK).min(n);
+                let base = row_start[first] as usize;
+                for i in first..last {
+                    let xi = p.pos[i];
+                    let vi = p.vel[i];
+                    let wi = p.omega[i];
+                    let ri = p.radius[i];
+                    let mi = p.mass[i];
+                    let mati = p.material[i] as usize;
+                    for k in row_start[i] as usize..row_start[i + 1] as usize {
+                        let j = jv[k] as usize;
+                        let pd = &mut chunk[k - base];
+                        let dx = d.delta(xi, p.pos[j]);
+                        let r2 = norm2(dx);
+                        let rj = p.radius[j];
+                        let rs = ri + rj;
+                        if r2 >= rs * rs {
+                            pd.hist = [0.0; 3];
+                            pd.force = [0.0; 3];
+                            pd.cross = [0.0; 3];
+                            continue;
+                        }
+                        let r = r2.sqrt();
+                        let nrm = scale(dx, 1.0 / r);
+                        let delta = rs - r;
+                        // relative velocity of the contact points
+                        let wsum = add(scale(wi, ri), scale(p.omega[j], rj));
+                        let vrel = sub(sub(vi, p.vel[j]), cross(wsum, nrm));
+                        let mj = p.mass[j];
+                        let meff = if p.frozen[i] {
+                            mj
+                        } else if p.frozen[j] {
+                            mi
+                        } else {
+                            mi * mj / (mi + mj)
+                        };
+                        let reff = ri * rj / rs;
+                        let law = &table[mati * nm + p.material[j] as usize];
+                        let mut h = pd.hist;
+                        let cf = contact::evaluate(law, delta, nrm, vrel, meff, reff, &mut h, dt);
+                        if update_history {
+                            pd.hist = h;
+                        }
+                        pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
+                        pd.cross = cross(nrm, cf.ft);
+                    }
+                }
+            });
+        }
+        // pass 2: gather per particle, walls, body forces
+        let nw = self.walls.len();
+        let walls = &self.walls;
+        let g = self.gravity;
+        let gb = self.gamma_b;
+        let nl = &self.nlist;
+        let p = &mut self.particles;
+        let (pos, vel, omega, radius, mass, inertia, material) =
+            (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass, &p.inertia, &p.material);
+        let wstride = nw.max(1);
+        let mut dummy_h = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
+        let mut dummy_f = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
+        let (wh, wf) = if nw == 0 {
+            (&mut dummy_h[..], &mut dummy_f[..])
+        } else {
+            (&mut self.wall_hist[..], &mut self.wall_force[..])
+        };
+        p.force
+            .par_chunks_mut(CHUNK)
+            .zip(p.torque.par_chunks_mut(CHUNK))
+            .zip(wh.par_chunks_mut(CHUNK * wstride))
+            .zip(wf.par_chunks_mut(CHUNK * wstride))
+            .enumerate()
+            .for_each(|(c, (((fo, to), whc), wfc))| {
+                let o = c * CHUNK;
+                for k in 0..fo.len() {
+                    let i = o + k;
+                    let mut f = [0.0; 3];
+                    let mut cs = [0.0; 3];
+                    for q in nl.row_start[i]..nl.row_start[i + 1] {
+                        let pd = &nl.pairs[q as usize];
+                        f = add(f, pd.force);
+                        cs = add(cs, pd.cross);
+                    }
+                    for q in nl.rev_start[i]..nl.rev_start[i + 1] {
+                        let pd = &nl.pairs[nl.rev_pair[q as usize] as usize];
+                        f = sub(f, pd.force);
+                        cs = add(cs, pd.cross);
+                    }
+                    let ri = radius[i];
+                    let mut t = scale(cs, -ri);
+                    // walls
+                    for (w, wall) in walls.iter().enumerate() {
+                        let slot = k * wstride + w;
+                        let dist = wall.distance(pos[i]);
+                        let delta = ri - dist;
+                        if delta <= 0.0 {
+                            whc[slot] = [0.0; 3];
+                            wfc[slot] = [0.0; 3];
+                            continue;
+                        }
+                        let nrm = wall.normal;
+                        let vrel = sub(sub(vel[i], wall.velocity), cross(scale(omega[i], ri), nrm));
+                        let law = &table[material[i] as usize * nm + wall.material as usize];
+                        let mut h = whc[slot];
+                        let cf = contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt);
+                        if update_history {
+                            whc[slot] = h;
+                        }
+                        let fw = add(scale(nrm, cf.fn_mag), cf.ft);
+                        wfc[slot] = fw;
+                        f = add(f, fw);
+                        t = sub(t, scale(cross(nrm, cf.ft), ri));
+                    }
+                    // body forces
+                    let m = mass[i];
+                    f = add(f, scale(g, m));
+                    if gb > 0.0 {
+                        f = sub(f, scale(vel[i], gb * m));
+                        t = sub(t, scale(omega[i], gb * inertia[i]));
+                    }
+                    fo[k] = f;
+                    to[k] = t;
+                }
+            });
+        // force on each wall: fixed-order sum
+        for (w, wall) in self.walls.iter_mut().enumerate() {
+            let mut s = [0.0; 3];
+            for i in 0..n {
+                s = sub(s, self.wall_force[i * nw + w]);
+            }
+            wall.force = s;
+        }
+    }
+}

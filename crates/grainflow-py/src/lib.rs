@@ -1,0 +1,228 @@
+//! PyO3 binding of grainflow-core: module `grainflow._core`. It only converts and
+//! delegates; every error of the core becomes a Python exception here.
+use grainflow_core::sim::NewParticles;
+use grainflow_core::{Engine as CoreEngine, EngineConfig, Error};
+use numpy::{IntoPyArray, PyArrayMethods, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyFloatingPointError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+
+fn err(e: Error) -> PyErr {
+    match e {
+        Error::Invalid { .. } => PyValueError::new_err(e.to_string()),
+        Error::NonFinite { .. } => PyFloatingPointError::new_err(e.to_string()),
+        Error::Checkpoint(_) => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+fn v3(a: &PyReadonlyArray2<f64>, key: &str, n: usize) -> PyResult<Vec<[f64; 3]>> {
+    let a = a.as_array();
+    if a.ncols() != 3 || a.nrows() != n {
+        return Err(PyValueError::new_err(format!(
+            "particles.{key} = array of shape {:?}: expected ({n}, 3)",
+            a.shape()
+        )));
+    }
+    Ok(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+}
+
+fn vecs<'py>(py: Python<'py>, v: Vec<[f64; 3]>) -> Bound<'py, PyArray2<f64>> {
+    let n = v.len();
+    let flat: Vec<f64> = v.into_iter().flatten().collect();
+    flat.into_pyarray_bound(py).reshape([n, 3]).expect("reshape")
+}
+
+/// The soft-sphere engine (see grainflow-core). Arrays are returned ordered by id.
+#[pyclass(module = "grainflow._core")]
+struct Engine {
+    inner: CoreEngine,
+}
+
+#[pymethods]
+impl Engine {
+    /// Build from a JSON configuration (see grainflow.scenario).
+    #[new]
+    fn new(config_json: &str) -> PyResult<Self> {
+        let cfg: EngineConfig = serde_json::from_str(config_json)
+            .map_err(|e| PyValueError::new_err(format!("engine configuration: {e}")))?;
+        Ok(Engine { inner: CoreEngine::new(cfg).map_err(err)? })
+    }
+
+    /// Restore from checkpoint bytes.
+    #[staticmethod]
+    #[pyo3(signature = (data, threads = 0))]
+    fn from_checkpoint(data: &[u8], threads: usize) -> PyResult<Self> {
+        Ok(Engine { inner: CoreEngine::from_checkpoint(data, threads).map_err(err)? })
+    }
+
+    /// Full state as bytes.
+    fn checkpoint<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let b = self.inner.to_checkpoint().map_err(err)?;
+        Ok(PyBytes::new_bound(py, &b))
+    }
+
+    /// Add particles; returns their ids.
+    #[pyo3(signature = (radius, position, velocity, angular_velocity, material, frozen, ids = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn add_particles<'py>(
+        &mut self,
+        py: Python<'py>,
+        radius: PyReadonlyArray1<f64>,
+        position: PyReadonlyArray2<f64>,
+        velocity: PyReadonlyArray2<f64>,
+        angular_velocity: PyReadonlyArray2<f64>,
+        material: PyReadonlyArray1<u32>,
+        frozen: PyReadonlyArray1<bool>,
+        ids: Option<PyReadonlyArray1<u64>>,
+    ) -> PyResult<Bound<'py, PyArray1<u64>>> {
+        let radius = radius.as_array().to_vec();
+        let n = radius.len();
+        let np = NewParticles {
+            position: v3(&position, "position", n)?,
+            velocity: v3(&velocity, "velocity", n)?,
+            angular_velocity: v3(&angular_velocity, "angular_velocity", n)?,
+            material: material.as_array().to_vec(),
+            frozen: frozen.as_array().to_vec(),
+            id: ids.map(|a| a.as_array().to_vec()),
+            radius,
+        };
+        let ids = self.inner.add_particles(np).map_err(err)?;
+        Ok(ids.into_pyarray_bound(py))
+    }
+
+    /// Choose dt, build lists, compute initial forces (done by the first run too).
+    fn prepare(&mut self, py: Python<'_>) -> PyResult<()> {
+        py.allow_threads(|| self.inner.prepare()).map_err(err)
+    }
+
+    /// Advance n steps (the GIL is released).
+    fn run_steps(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
+        py.allow_threads(|| self.inner.run_steps(n)).map_err(err)
+    }
+
+    /// Set the number of threads (0 = all cores).
+    fn set_threads(&mut self, n: usize) -> PyResult<()> {
+        self.inner.set_threads(n).map_err(err)
+    }
+
+    /// Worker threads in use.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.threads()
+    }
+    /// Steps done.
+    #[getter]
+    fn step(&self) -> u64 {
+        self.inner.step
+    }
+    /// Simulated time (s).
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time
+    }
+    /// Time step (s), 0 before prepare.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt
+    }
+    /// Shortest contact time estimate (s).
+    #[getter]
+    fn contact_time(&self) -> f64 {
+        self.inner.contact_time
+    }
+    /// Number of particles.
+    #[getter]
+    fn n(&self) -> usize {
+        self.inner.particles.len()
+    }
+    /// Neighbour-list builds so far.
+    #[getter]
+    fn builds(&self) -> u64 {
+        self.inner.nlist.builds
+    }
+    /// Pairs in the Verlet list.
+    #[getter]
+    fn list_pairs(&self) -> usize {
+        self.inner.nlist.j.len()
+    }
+
+    /// Particle arrays by name: position, velocity, angular_velocity, force, torque
+    /// (N, 3); radius, mass, inertia (N,); id (N,) u64; material (N,) u32; frozen (N,)
+    /// bool; image (N, 3) i32. Ordered by id.
+    fn array<'py>(&self, py: Python<'py>, name: &str) -> PyResult<PyObject> {
+        let p = &self.inner.particles;
+        let o = self.inner.order_by_id();
+        let pick3 = |v: &Vec<[f64; 3]>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
+        let pick = |v: &Vec<f64>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
+        Ok(match name {
+            "position" => vecs(py, pick3(&p.pos)).into_any().unbind(),
+            "velocity" => vecs(py, pick3(&p.vel)).into_any().unbind(),
+            "angular_velocity" => vecs(py, pick3(&p.omega)).into_any().unbind(),
+            "force" => vecs(py, pick3(&p.force)).into_any().unbind(),
+            "torque" => vecs(py, pick3(&p.torque)).into_any().unbind(),
+            "radius" => pick(&p.radius).into_pyarray_bound(py).into_any().unbind(),
+            "mass" => pick(&p.mass).into_pyarray_bound(py).into_any().unbind(),
+            "inertia" => pick(&p.inertia).into_pyarray_bound(py).into_any().unbind(),
+            "id" => o.iter().map(|&k| p.id[k]).collect::<Vec<_>>().into_pyarray_bound(py).into_any().unbind(),
+            "material" => {
+                o.iter().map(|&k| p.material[k]).collect::<Vec<_>>().into_pyarray_bound(py).into_any().unbind()
+            }
+            "frozen" => o.iter().map(|&k| p.frozen[k]).collect::<Vec<_>>().into_pyarray_bound(py).into_any().unbind(),
+            "image" => {
+                let flat: Vec<i32> = o.iter().flat_map(|&k| p.image[k]).collect();
+                flat.into_pyarray_bound(py).reshape([o.len(), 3])?.into_any().unbind()
+            }
+            _ => return Err(PyValueError::new_err(format!("array name = {name:?}: unknown"))),
+        })
+    }
+
+    /// Global observables as a dict.
+    fn observables<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let o = self.inner.observables();
+        let d = PyDict::new_bound(py);
+        d.set_item("step", o.step)?;
+        d.set_item("time", o.time)?;
+        d.set_item("kinetic_energy", o.kinetic_energy)?;
+        d.set_item("rotational_energy", o.rotational_energy)?;
+        d.set_item("elastic_energy", o.elastic_energy)?;
+        d.set_item("energy_ratio", o.energy_ratio)?;
+        d.set_item("contact_count", o.contact_count)?;
+        d.set_item("wall_contact_count", o.wall_contact_count)?;
+        d.set_item("coordination_number", o.coordination_number)?;
+        let s: Vec<f64> = o.stress.iter().flatten().cloned().collect();
+        d.set_item("stress", s.into_pyarray_bound(py).reshape([3, 3])?)?;
+        d.set_item("pressure", o.pressure)?;
+        d.set_item("wall_forces", vecs(py, o.wall_forces))?;
+        Ok(d)
+    }
+
+    /// Contact snapshot as a dict of arrays.
+    fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.contacts();
+        let d = PyDict::new_bound(py);
+        d.set_item("i", c.i.into_pyarray_bound(py))?;
+        d.set_item("j", c.j.into_pyarray_bound(py))?;
+        d.set_item("point", vecs(py, c.point))?;
+        d.set_item("normal", vecs(py, c.normal))?;
+        d.set_item("overlap", c.overlap.into_pyarray_bound(py))?;
+        d.set_item("force_normal", vecs(py, c.force_normal))?;
+        d.set_item("force_tangential", vecs(py, c.force_tangential))?;
+        d.set_item("branch", vecs(py, c.branch))?;
+        Ok(d)
+    }
+}
+
+/// Resolved contact-law parameters per material pair, as JSON (for docs and checks).
+#[pyfunction]
+fn hertz_restitution(alpha: f64) -> (f64, f64) {
+    grainflow_core::contact::hertz_restitution(alpha)
+}
+
+/// The compiled core of grainflow.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Engine>()?;
+    m.add_function(wrap_pyfunction!(hertz_restitution, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
