@@ -57,7 +57,8 @@ Method (`python3 bench/run_bench.py`, see `bench/README.md`):
   ran one after the other on the same machine; figures from different sections (or
   different machines) are not comparable.
 - Kinetic energy: translational, sum(m v^2)/2, at the last step (LAMMPS/LIGGGHTS thermo
-  `ke`). Runs are single measurements: expect a few percent of noise.
+  `ke`). Unless a section says "best of R repetitions", each figure is one measurement:
+  expect a few percent of noise, more on a shared or virtual machine.
 """
 
 
@@ -108,8 +109,12 @@ def machine_info() -> dict:
     }
     if info["executables"].get("mpirun"):
         info["mpirun_version"] = _first_line([info["executables"]["mpirun"], "--version"])
-    info["git"] = _first_line(["git", "-C", str(REPO_ROOT), "describe", "--always",
-                               "--dirty"])
+    try:
+        git = subprocess.run(["git", "-C", str(REPO_ROOT), "describe", "--always", "--dirty"],
+                             capture_output=True, text=True, timeout=30)
+        info["git"] = git.stdout.strip() if git.returncode == 0 else "no commit yet"
+    except (OSError, subprocess.TimeoutExpired):
+        info["git"] = None
     return info
 
 
@@ -259,8 +264,9 @@ def format_thermo(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def results_section(info: dict, args, results: list[dict], notes: list[str]) -> str:
-    now = _dt.datetime.now(_dt.timezone.utc)
+def results_section(info: dict, args, results: list[dict], notes: list[str],
+                    now: _dt.datetime | None = None) -> str:
+    now = now or _dt.datetime.now(_dt.timezone.utc)
     rows = build_rows(results)
     versions = sorted({r["version"] for r in results if r.get("version")})
     exes = ", ".join(f"`{k}` = {v or 'missing'}" for k, v in info["executables"].items())
@@ -277,6 +283,11 @@ def results_section(info: dict, args, results: list[dict], notes: list[str]) -> 
     ]
     out += [f"- note: {n}" for n in notes]
     out += ["", format_table(rows, markdown=True), ""]
+    spread = [f"- {_label(r)}, {r['ranks']} core(s): "
+              + ", ".join(f"{t:.2f}" for t in r["loop_times_s"])
+              for r in results if len(r.get("loop_times_s", [])) > 1]
+    if spread:
+        out += ["Loop times of all repetitions (s):", "", *spread, ""]
     thermo = format_thermo(results)
     if thermo:
         out += ["Peer kinetic energy (translational, J) at each thermo step:", "", thermo, ""]

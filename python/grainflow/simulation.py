@@ -376,13 +376,17 @@ class Simulation:
         grid: dict[tuple[int, ...], list[int]] = {}
         all_pos = [p for p in old_pos]
         all_r = [r for r in old_r]
+        # cells: exactly ncell per periodic axis (so keys wrap), size `cell` elsewhere
+        ncell = np.maximum(np.floor(box_len / cell).astype(int), 1)
+        csize = np.where(per, box_len / ncell, cell)
 
         def ckey(x: np.ndarray) -> tuple[int, ...]:
-            return tuple(int(v) for v in np.floor((x - box_lo) / cell))
+            c = np.floor((x - box_lo) / csize).astype(int)
+            c = np.where(per, np.mod(c, ncell), c)
+            return tuple(int(v) for v in c[:d]) + ((0,) if d == 2 else ())
 
         for k in range(len(all_pos)):
             grid.setdefault(ckey(all_pos[k]), []).append(k)
-        ncell = np.maximum(np.floor(box_len / cell).astype(int), 1)
         out = np.zeros((count, 3))
         for n in range(count):
             r = radii[n]

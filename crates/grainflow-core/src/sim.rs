@@ -39,7 +39,8 @@ pub struct NewParticles {
 /// The soft-sphere DEM engine.
 #[derive(Serialize, Deserialize)]
 pub struct Engine {
-    /// The configuration it was built from.
+    /// The configuration it was built from (stored as JSON text in checkpoints).
+    #[serde(with = "config_as_json")]
     pub config: EngineConfig,
     /// 2 or 3.
     pub dimension: u32,
@@ -76,6 +77,23 @@ pub struct Engine {
     next_id: u64,
     #[serde(skip)]
     pool: Option<rayon::ThreadPool>,
+}
+
+/// Serde adapter: the configuration travels as JSON text inside binary checkpoints
+/// (its tagged enums need a self-describing format).
+mod config_as_json {
+    use crate::config::EngineConfig;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(c: &EngineConfig, s: S) -> Result<S::Ok, S::Error> {
+        let t = serde_json::to_string(c).map_err(serde::ser::Error::custom)?;
+        s.serialize_str(&t)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<EngineConfig, D::Error> {
+        let t = String::deserialize(d)?;
+        serde_json::from_str(&t).map_err(serde::de::Error::custom)
+    }
 }
 
 fn check_vec(key: &str, v: V3) -> Result<V3> {

@@ -1,0 +1,168 @@
+"""Conservation laws, periodic images, thread independence and restart, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grainflow import Simulation
+
+
+def dense_periodic(n_side: int = 8, law: str = "linear", tangential: str = "none",
+                   friction: float = 0.0, threads: int = 1, seed: int = 3,
+                   dt: float | None = None) -> Simulation:
+    """A compressed simple-cubic crystal (1% overlap) with random velocities in a fully
+    periodic box: every particle is in contact most of the time."""
+    r = 5e-4
+    a = 2 * r * 0.99
+    L = n_side * a
+    sim = Simulation(3, (0, 0, 0), (L, L, L), (True, True, True), threads=threads, dt=dt, seed=seed)
+    sim.add_material("m", 2500.0, 1e8, 0.3)
+    if law == "linear":
+        sim.set_contact("linear", stiffness=1e4, tangential=tangential, friction=friction,
+                        restitution=1.0 if tangential == "none" else 0.9)
+    else:
+        sim.set_contact("hertz", tangential=tangential, friction=friction,
+                        restitution=1.0 if tangential == "none" else 0.8)
+    rng = np.random.default_rng(seed)
+    g = (np.indices((n_side,) * 3).reshape(3, -1).T + 0.5) * a
+    g += rng.uniform(-0.002 * a, 0.002 * a, g.shape)
+    radii = r * rng.uniform(0.995, 1.0, len(g))
+    v = rng.normal(0, 0.01, g.shape)
+    w = rng.normal(0, 10.0, g.shape) if tangential != "none" else None
+    sim.add_particles(radii, g, v, w)
+    return sim
+
+
+def total_energy(sim: Simulation) -> float:
+    o = sim.observables()
+    return o["kinetic_energy"] + o["rotational_energy"] + o["elastic_energy"]
+
+
+@pytest.mark.parametrize("law", ["linear", "hertz"])
+def test_energy_drift_elastic_frictionless(law: str):
+    """Velocity Verlet is symplectic: the energy fluctuates at O(dt^2) but does not drift.
+    Drift = |slope of a straight-line fit of E(t)| * duration / <E> < 1e-5, at
+    dt = t_c/200. (Measured drift over 1e4 steps: 1.4e-4 at the automatic dt = t_c/50,
+    3e-5 at t_c/100, 7e-7 at t_c/200; the contact onset is not smooth, see
+    docs/decisions/time-step.md.)"""
+    probe = dense_periodic(law=law)
+    sim = dense_periodic(law=law, dt=probe.contact_time / 200)
+    sim.prepare()
+    assert sim.observables()["contact_count"] > sim.n  # dense: many contacts
+    energies = []
+    for _ in range(1000):  # 1e4 steps
+        sim.run_steps(10)
+        energies.append(total_energy(sim))
+    e = np.array(energies)
+    slope = np.polyfit(np.arange(len(e)), e, 1)[0]
+    assert abs(slope) * len(e) / e.mean() < 1e-5
+    assert np.abs(e - e[0]).max() / e[0] < 1e-3
+
+
+def test_momentum_conserved_periodic_with_friction():
+    sim = dense_periodic(tangential="linear_history", friction=0.5)
+    m = sim.array("mass")
+    p0 = (m[:, None] * sim.velocities).sum(axis=0)
+    scale = (m[:, None] * np.abs(sim.velocities)).sum()
+    sim.run_steps(2000)
+    p1 = (m[:, None] * sim.velocities).sum(axis=0)
+    assert np.abs(p1 - p0).max() < 1e-12 * scale
+
+
+def pair_sim(x: list[list[float]], periodic: bool) -> Simulation:
+    sim = Simulation(3, (0, 0, 0), (1.0, 1.0, 1.0), (periodic,) * 3, dt=2.0**-20)
+    sim.add_material("m", 1000.0, 1e6, 0.3)
+    sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.8,
+                    tangential_damping=1.0)
+    sim.add_particles(0.0625, x, [[0.25, 0.125, 0.0], [-0.25, 0.0, 0.125]],
+                      [[1.0, 2.0, 0.5], [0.0, -1.0, 4.0]])
+    sim.prepare()
+    return sim
+
+
+def test_contact_across_periodic_boundary_equals_interior_contact():
+    """The same contact (dyadic coordinates: the minimum image is exact) gives identical
+    forces and torques across the boundary and inside the box; after 50 steps the two
+    runs agree to round-off (positions near 0 and near 0.5 round differently)."""
+    a = pair_sim([[0.53125, 0.5, 0.5], [0.408203125, 0.5, 0.5]], False)
+    b = pair_sim([[0.03125, 0.5, 0.5], [0.908203125, 0.5, 0.5]], True)
+    assert np.abs(a.array("force")).max() > 0
+    assert np.abs(a.array("torque")).max() > 0
+    for k in ("force", "torque"):
+        np.testing.assert_array_equal(a.array(k), b.array(k), err_msg=k)
+    a.run_steps(50)
+    b.run_steps(50)
+    for k in ("force", "torque", "velocity", "angular_velocity"):
+        np.testing.assert_allclose(a.array(k), b.array(k), rtol=1e-10, atol=0, err_msg=k)
+    assert b.array("image")[1, 0] == 0 and b.positions[1, 0] > 0.9
+
+
+def settling_bed(threads: int) -> Simulation:
+    sim = Simulation(3, (0, 0, 0), (0.02, 0.02, 0.03), (True, True, False),
+                     gravity=(0, 0, -9.81), threads=threads, seed=7)
+    sim.add_material("glass", 2500.0, 1e7, 0.3)
+    sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.7)
+    sim.add_wall([0, 0, 0], [0, 0, 1], "glass")
+    rng = np.random.default_rng(11)
+    a = 1.3e-3
+    g = (np.indices((14, 14, 10)).reshape(3, -1).T + 0.5) * a  # 1960 spheres, 4 chunks
+    sim.add_particles(rng.uniform(0.45e-3, 0.55e-3, len(g)), g, rng.normal(0, 0.3, g.shape))
+    return sim
+
+
+def snapshot(sim: Simulation) -> dict[str, np.ndarray]:
+    return {k: sim.array(k) for k in ("position", "velocity", "angular_velocity", "force",
+                                      "torque", "image")}
+
+
+def test_results_identical_for_1_and_2_threads():
+    out = []
+    for threads in (1, 2):
+        sim = settling_bed(threads)
+        sim.run_steps(1500)
+        assert sim.engine.threads == threads
+        out.append((snapshot(sim), sim.engine.builds, sim.observables()["elastic_energy"]))
+    assert out[0][1] > 1  # the list was rebuilt (and re-sorted) on the way
+    for k in out[0][0]:
+        np.testing.assert_array_equal(out[0][0][k], out[1][0][k], err_msg=k)
+    assert out[0][2] == out[1][2]
+
+
+def test_restart_continues_bit_for_bit(tmp_path):
+    ref = settling_bed(2)
+    ref.run_steps(1200)
+    sim = settling_bed(2)
+    sim.run_steps(600)
+    sim.save_checkpoint(tmp_path / "c.h5")
+    back, _ = Simulation.load_checkpoint(tmp_path / "c.h5", threads=1)
+    back.run_steps(600)
+    a, b = snapshot(ref), snapshot(back)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    oa, ob = ref.observables(), back.observables()
+    for k in oa:
+        np.testing.assert_array_equal(oa[k], ob[k], err_msg=k)
+
+
+@pytest.mark.parametrize(("angle", "mu"), [(20.0, 0.5), (35.0, 0.5), (35.0, 0.1)])
+def test_sphere_on_incline_rolls_or_slides(angle: float, mu: float):
+    """A sphere on an incline rolls without slip at a = (5/7) g sin(theta) when
+    mu >= (2/7) tan(theta) (the tangential spring with history holds the contact point),
+    else slides at a = g (sin(theta) - mu cos(theta)) (Coulomb limit)."""
+    th = np.radians(angle)
+    g = 9.81 * np.array([np.sin(th), 0.0, -np.cos(th)])
+    sim = Simulation(3, (0, 0, 0), (0.1, 0.1, 0.1), (True, True, False), gravity=g)
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.set_contact("hertz", tangential="mindlin", friction=mu, restitution=0.5)
+    sim.add_wall([0, 0, 0], [0, 0, 1], "m")
+    sim.add_particles(1e-3, [[0.05, 0.05, 1e-3 - 2e-7]])
+    sim.run(0.01)  # settle the normal contact
+    v0, t0 = sim.velocities[0, 0], sim.time
+    sim.run(0.05)
+    acc = (sim.velocities[0, 0] - v0) / (sim.time - t0)
+    if mu >= 2 / 7 * np.tan(th):
+        expected = 5 / 7 * 9.81 * np.sin(th)
+    else:
+        expected = 9.81 * (np.sin(th) - mu * np.cos(th))
+    assert acc == pytest.approx(expected, rel=0.01)
