@@ -269,7 +269,9 @@ def results_section(info: dict, args, results: list[dict], notes: list[str],
     now = now or _dt.datetime.now(_dt.timezone.utc)
     rows = build_rows(results)
     versions = sorted({r["version"] for r in results if r.get("version")})
-    exes = ", ".join(f"`{k}` = {v or 'missing'}" for k, v in info["executables"].items())
+    # executable names only: no paths of the machine in the committed results
+    exes = ", ".join(f"`{k}` {'found' if v else 'missing'}"
+                     for k, v in info["executables"].items())
     mem = f", {info['mem_gib']:.0f} GiB RAM" if info.get("mem_gib") else ""
     out = [
         f"## {now:%Y-%m-%d %H:%M} UTC: {info['cpu_model']}, {info['cores']} cores",

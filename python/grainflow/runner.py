@@ -83,7 +83,7 @@ class _Writers:
                        scenario_text=sim.scenario_text, mode="a" if append else "w")
             if output.h5 else None
         )
-        self.vtk = VTKSeriesWriter(out / "vtk") if output.vtk else None
+        self.vtk = VTKSeriesWriter(out / "vtk", append=append) if output.vtk else None
         self.frames = 0
 
     def write(self) -> dict[str, Any]:

@@ -1,0 +1,39 @@
+# grainflow front door. `make demo` and `make test` each set everything up first:
+# a virtual environment in .venv, grainflow built in release mode with its dependencies.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.grainflow-installed
+SOURCES := $(shell find crates python -name '*.rs' -o -name '*.py' -o -name 'Cargo.toml') pyproject.toml Cargo.toml
+
+.PHONY: setup demo test test-rust test-python bench lint clean
+
+setup: $(STAMP)
+
+$(STAMP): $(SOURCES)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet ".[test]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/grainflow run examples/settle.toml --out out/settle
+
+test: $(STAMP) test-rust test-python
+
+test-rust:
+	cargo test --release -p grainflow-core
+
+test-python: $(STAMP)
+	cd tests && ../$(PY) -m pytest -q -p no:cacheprovider
+
+bench: $(STAMP)
+	$(PY) bench/run_bench.py
+
+lint: $(STAMP)
+	cargo fmt --all -- --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	$(VENV)/bin/ruff check python tests bench
+
+clean:
+	rm -rf $(VENV) target out

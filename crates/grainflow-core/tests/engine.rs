@@ -1,0 +1,173 @@
+//! Engine-level tests of the core, without Python.
+use grainflow_core::config::*;
+use grainflow_core::contact;
+use grainflow_core::sim::NewParticles;
+use grainflow_core::{Engine, Error};
+
+fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig {
+    EngineConfig {
+        dimension: 3,
+        domain: DomainConfig { lo: [0.0; 3], hi, periodic },
+        gravity: [0.0; 3],
+        background_damping: 0.0,
+        materials: vec![MaterialConfig {
+            name: "m".into(),
+            density: 2500.0,
+            youngs_modulus: 1e7,
+            poisson_ratio: 0.3,
+        }],
+        contact: ContactConfig {
+            normal,
+            stiffness: if normal == NormalKind::Linear { Some(1e3) } else { None },
+            damping: None,
+            restitution: Some(0.9),
+            tangential: TangentialKind::LinearHistory,
+            tangential_stiffness: Some(300.0),
+            tangential_damping: None,
+            friction: 0.5,
+            pairs: vec![],
+        },
+        walls: vec![],
+        dt: None,
+        skin: None,
+        max_initial_overlap: 0.05,
+        threads: 1,
+    }
+}
+
+fn lcg(seed: &mut u64) -> f64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*seed >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Random non-overlapping polydisperse spheres, radii in [r, 3r] (size ratio 3).
+fn random_particles(n: usize, l: f64, r: f64, seed: u64) -> NewParticles {
+    let mut s = seed;
+    let mut np = NewParticles::default();
+    while np.radius.len() < n {
+        let rad = r * (1.0 + 2.0 * lcg(&mut s));
+        let x = [lcg(&mut s) * l, lcg(&mut s) * l, lcg(&mut s) * l];
+        let ok = np.position.iter().zip(&np.radius).all(|(y, ry)| {
+            let mut d2 = 0.0;
+            for a in 0..3 {
+                let mut d = x[a] - y[a];
+                d -= l * (d / l).round();
+                d2 += d * d;
+            }
+            d2 > (rad + ry) * (rad + ry)
+        });
+        if ok {
+            np.radius.push(rad);
+            np.position.push(x);
+            np.velocity.push([lcg(&mut s) - 0.5, lcg(&mut s) - 0.5, lcg(&mut s) - 0.5]);
+            np.angular_velocity.push([0.0; 3]);
+            np.material.push(0);
+            np.frozen.push(false);
+        }
+    }
+    np
+}
+
+/// issue 2: the Verlet list holds every touching pair, for size ratios of 3, across
+/// periodic boundaries, after many rebuilds (brute force comparison).
+#[test]
+fn neighbour_list_finds_every_contact_size_ratio_3() {
+    let l = 0.02;
+    let mut e = Engine::new(config(NormalKind::Hertz, [true, true, true], [l; 3])).unwrap();
+    e.add_particles(random_particles(600, l, 4e-4, 5)).unwrap();
+    e.prepare().unwrap();
+    for _ in 0..20 {
+        e.run_steps(200).unwrap();
+        let p = &e.particles;
+        let mut brute = 0;
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let d = e.domain.delta(p.pos[i], p.pos[j]);
+                let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                if r < p.radius[i] + p.radius[j] {
+                    brute += 1;
+                }
+            }
+        }
+        assert_eq!(e.observables().contact_count, brute);
+    }
+    assert!(e.nlist.builds > 3, "rebuilt {} times", e.nlist.builds);
+}
+
+#[test]
+fn linear_damping_maps_restitution_exactly() {
+    for &e in &[0.1, 0.5, 0.9, 1.0] {
+        let r2 = contact::linear_damping_ratio(e); // c / sqrt(k m*)
+        let eta = r2 / 2.0; // eta / w0
+        let w = (1.0f64 - eta * eta).sqrt();
+        let got = (-eta * std::f64::consts::PI / w).exp();
+        assert!((got - e).abs() < 1e-12, "{got} vs {e}");
+    }
+}
+
+/// Undamped Hertz in scaled units: contact time 2.9432 delta_max / v with
+/// delta_max = (5/4)^{2/5} for unit mass, stiffness and speed.
+#[test]
+fn hertz_scaled_contact_time_and_elastic_rebound() {
+    let (e, t) = contact::hertz_restitution(0.0);
+    assert!((e - 1.0).abs() < 1e-6);
+    let dmax = 1.25f64.powf(0.4);
+    assert!((t - 2.9432 * dmax).abs() / t < 1e-3, "t = {t}");
+    let a = contact::hertz_alpha_for_restitution(0.7);
+    assert!((contact::hertz_restitution(a).0 - 0.7).abs() < 1e-9);
+}
+
+#[test]
+fn bad_values_name_key_value_and_reason() {
+    let mut c = config(NormalKind::Hertz, [false; 3], [0.01; 3]);
+    c.materials[0].density = 0.0;
+    match Engine::new(c) {
+        Err(Error::Invalid { key, value, reason }) => {
+            assert_eq!(key, "materials[0].density");
+            assert_eq!(value, "0");
+            assert!(reason.contains("positive"));
+        }
+        _ => panic!("zero density accepted"),
+    }
+    let mut e = Engine::new(config(NormalKind::Hertz, [false; 3], [0.01; 3])).unwrap();
+    let mut np = random_particles(1, 0.005, 1e-4, 1);
+    np.radius[0] = -1e-4;
+    let err = e.add_particles(np).unwrap_err().to_string();
+    assert!(err.starts_with("particles.radius[0] = -0.0001"), "{err}");
+    let mut np = random_particles(1, 0.005, 1e-4, 1);
+    np.position[0][2] = 0.02;
+    let err = e.add_particles(np).unwrap_err().to_string();
+    assert!(err.contains("outside the non-periodic box"), "{err}");
+}
+
+#[test]
+fn dt_above_safe_fraction_is_refused_with_numbers() {
+    let mut c = config(NormalKind::Linear, [true; 3], [0.02; 3]);
+    c.dt = Some(1e-3);
+    let mut e = Engine::new(c).unwrap();
+    e.add_particles(random_particles(10, 0.02, 4e-4, 3)).unwrap();
+    let err = e.prepare().unwrap_err().to_string();
+    assert!(err.starts_with("dt = 0.001: too large"), "{err}");
+    assert!(err.contains("contact time"), "{err}");
+}
+
+#[test]
+fn checkpoint_restart_is_bit_for_bit() {
+    let mk = || {
+        let mut e = Engine::new(config(NormalKind::Hertz, [true; 3], [0.02; 3])).unwrap();
+        e.add_particles(random_particles(300, 0.02, 4e-4, 9)).unwrap();
+        e
+    };
+    let mut a = mk();
+    a.run_steps(1000).unwrap();
+    let mut b = mk();
+    b.run_steps(400).unwrap();
+    let bytes = b.to_checkpoint().unwrap();
+    let mut c = Engine::from_checkpoint(&bytes, 2).unwrap();
+    c.run_steps(600).unwrap();
+    assert_eq!(a.particles.pos, c.particles.pos);
+    assert_eq!(a.particles.vel, c.particles.vel);
+    assert_eq!(a.particles.omega, c.particles.omega);
+    assert_eq!(a.observables(), c.observables());
+    assert!(Engine::from_checkpoint(b"garbage!", 1).is_err());
+}

@@ -1,0 +1,159 @@
+"""Scenarios, the command line and bad input: every error names key, value and reason."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from grainflow import ScenarioError, Simulation
+from grainflow.cli import main
+from grainflow.io import read_pvd, read_vtu
+from grainflow.scenario import parse_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = (ROOT / "examples" / "two_spheres.toml").read_text()
+
+
+def test_issue_example_runs_and_conserves_momentum(tmp_path):
+    """The issue's scenario, as written: a head-on Hertz collision with e = 0.8."""
+    assert main(["run", str(ROOT / "examples" / "two_spheres.toml"), "--out", str(tmp_path),
+                 "--no-progress"]) == 0
+    with h5py.File(tmp_path / "run.h5", "r") as f:
+        for name in ("position", "velocity", "angular_velocity", "radius", "id"):
+            for part in ("step", "time", "value"):
+                assert f"particles/all/{name}/{part}" in f
+        for name in ("time", "kinetic_energy", "rotational_energy", "elastic_energy",
+                     "energy_ratio", "contact_count", "coordination_number", "pressure",
+                     "stress"):
+            assert f"observables/{name}/value" in f, name
+        assert "wall_force_0" in f["observables"]
+        assert "two glass spheres" in f.attrs["scenario"]
+        v = f["particles/all/velocity/value"][()]
+        m = f["observables/contact_count/value"][()]
+        assert len(f["contacts"]) == len(m)
+    assert v.shape[1:] == (2, 3)
+    # the spheres met and came apart: contacts seen, then relative speed 0.8 * 0.2
+    assert m.max() == 1 and m[-1] == 0
+    assert (v[-1, 0, 0] - v[-1, 1, 0]) == pytest.approx(-0.8 * -0.2 * -1, rel=0.02)
+    np.testing.assert_allclose(v[-1].sum(axis=0), 0.0, atol=1e-15)
+    assert (tmp_path / "energy.png").stat().st_size > 1000
+    assert (tmp_path / "checkpoint.h5").exists()
+
+
+def test_resume_continues_the_run(tmp_path):
+    text = EXAMPLE.replace("duration = 0.01", "duration = 0.002")
+    sc = tmp_path / "s.toml"
+    sc.write_text(text)
+    assert main(["run", str(sc), "--out", str(tmp_path / "a"), "--no-progress"]) == 0
+    # extend the run: the checkpoint says where it ends; rewrite its duration
+    from grainflow.runner import resume
+
+    sim, extra = Simulation.load_checkpoint(tmp_path / "a" / "checkpoint.h5")
+    extra["duration"] = 0.004
+    sim.save_checkpoint(tmp_path / "a" / "checkpoint.h5", extra)
+    summary = resume(tmp_path / "a" / "checkpoint.h5", progress=False)
+    assert summary.simulated_time == pytest.approx(0.004, rel=1e-3)
+    with h5py.File(tmp_path / "a" / "run.h5", "r") as f:
+        t = f["observables/kinetic_energy/time"][()]
+    assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(0.004, rel=1e-3)
+
+
+def test_vtk_series_reads_back(tmp_path):
+    sc = tmp_path / "s.toml"
+    sc.write_text(EXAMPLE.replace("vtk = false", "vtk = true").replace("duration = 0.01",
+                                                                        "duration = 5e-5"))
+    assert main(["run", str(sc), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    frames = read_pvd(tmp_path / "o" / "vtk" / "particles.pvd")
+    assert len(frames) == 6
+    last = read_vtu(frames[-1][1])
+    assert last["points"].shape == (2, 3)
+    assert last["point_data"]["radius"] == pytest.approx([0.0005, 0.0005])
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "reason"),
+    [
+        (("radius = [0.0005, 0.0005]", "radius = [-0.0005, 0.0005]"), "particles[0].radius[0]",
+         "positive"),
+        (("density = 2500.0", "density = 0.0"), "materials[0].density", "positive"),
+        (("[0.006, 0.005, 0.005]]", "[0.016, 0.005, 0.005]]"), "particles[0].position[1][0]",
+         "outside the non-periodic box"),
+        (("[0.006, 0.005, 0.005]]", "[0.0045, 0.005, 0.005]]"), "particles", "overlap"),
+        (("seed = 1", "seed = 1\ncolour = 3"), "colour", "unknown key"),
+        (("friction = 0.5", "friction = 0.5\nfrction = 1"), "contact.frction", "unknown key"),
+        (('dt = "auto"', "dt = 1e-3"), "dt", "too large"),
+        (("youngs_modulus = 1.0e8", "youngs_modulus = nan"), "materials[0].youngs_modulus",
+         "finite"),
+        (("velocity = [[0.1, 0.0, 0.0]", "velocity = [[inf, 0.0, 0.0]"),
+         "particles[0].velocity[0][0]", "finite"),
+        (('normal = "hertz"', 'normal = "hooke"'), "contact.normal", "one of"),
+        (('material = "glass"\nradius', 'material = "steel"\nradius'),
+         "particles[0].material", "no such material"),
+    ],
+)
+def test_bad_input_clear_error(edit, key, reason):
+    text = EXAMPLE.replace(*edit, 1)
+    assert text != EXAMPLE
+    with pytest.raises(ScenarioError) as info:
+        sc = parse_scenario(text)
+        sc.sim.prepare()
+    assert info.value.key == key, str(info.value)
+    assert reason in str(info.value)
+
+
+def test_cli_bad_input_exit_code_2_one_line(tmp_path):
+    sc = tmp_path / "bad.toml"
+    sc.write_text(EXAMPLE.replace("density = 2500.0", "density = -1.0"))
+    p = subprocess.run([sys.executable, "-m", "grainflow.cli", "run", str(sc), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "materials[0].density = -1.0: must be positive" in lines[0]
+
+
+def test_random_placement_and_lattice_do_not_overlap():
+    sim = Simulation(3, (0, 0, 0), (0.01, 0.01, 0.01), (True, False, False), seed=4)
+    sim.add_material("m", 2500, 1e7, 0.3)
+    sim.add_wall([0, 0, 0], [0, 0, 1], "m")
+    sim.add_random(400, (2e-4, 6e-4))
+    x, r = sim.positions, sim.radii
+    d = x[:, None, :] - x[None, :, :]
+    d[..., 0] -= 0.01 * np.round(d[..., 0] / 0.01)
+    dist = np.linalg.norm(d, axis=-1) + np.eye(len(r)) * 1
+    assert (dist >= r[:, None] + r[None, :]).all()
+    assert (x[:, 2] >= r).all()
+    assert r.min() >= 2e-4 and r.max() <= 6e-4
+
+
+def test_lattice_fills_region():
+    sim = Simulation(2, (0, 0), (0.01, 0.01))
+    sim.add_material("m", 2500, 1e7, 0.3)
+    n = sim.add_lattice(2.5e-4, (0, 0), (0.005, 0.0025))
+    assert n == 10 * 5
+    x = sim.positions
+    assert x[:, 0].min() == pytest.approx(2.5e-4) and x[:, 2].max() == 0.0
+
+
+def test_lammps_data_round_trip_into_simulation(tmp_path):
+    from grainflow.io import read_data, write_data
+
+    rng = np.random.default_rng(2)
+    pos = (np.indices((4, 4, 2)).reshape(3, -1).T + 0.5) * 1.2e-3
+    n = len(pos)
+    write_data(tmp_path / "s.data", ids=np.arange(1, n + 1) * 3, types=np.ones(n, int),
+               diameter=rng.uniform(0.9e-3, 1.1e-3, n), density=np.full(n, 2500.0),
+               position=pos, box_lo=[0, 0, 0], box_hi=[4.8e-3, 4.8e-3, 5e-3])
+    sim = Simulation(3, (0, 0, 0), (4.8e-3, 4.8e-3, 5e-3), (True, True, False))
+    sim.add_material("m", 2500, 1e7, 0.3)
+    sim.add_lammps_data(tmp_path / "s.data")
+    d = read_data(tmp_path / "s.data")
+    np.testing.assert_array_equal(sim.ids, np.sort(d.ids))
+    np.testing.assert_array_equal(sim.positions, d.position[np.argsort(d.ids)])
+    m = 2500 * np.pi / 6 * d.diameter**3
+    np.testing.assert_allclose(sim.array("mass"), m[np.argsort(d.ids)], rtol=1e-14)
