@@ -266,7 +266,7 @@ def format_thermo(results: list[dict]) -> str:
 
 def results_section(info: dict, args, results: list[dict], notes: list[str],
                     now: _dt.datetime | None = None) -> str:
-    now = now or _dt.datetime.now(_dt.timezone.utc)
+    now = now or _dt.datetime.now(_dt.UTC)
     rows = build_rows(results)
     versions = sorted({r["version"] for r in results if r.get("version")})
     # executable names only: no paths of the machine in the committed results

@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 import pytest
-from helpers import measure_collision
 
 from grainflow import Simulation
+from helpers import measure_collision
 
 RHO, R = 2700.0, 2.5e-3
 K, C = 206221.61, 0.608  # seed 004, two glass spheres
@@ -36,8 +36,9 @@ def two_spheres(dt: float, v: float = 0.1, **contact) -> Simulation:
     sim.add_material("glass", RHO, 1e8, 0.3)
     sim.set_contact(**contact)
     gap = 1e-5
-    sim.add_particles(R, [[0.007, 0.005, 0.005], [0.007 + 2 * R + gap, 0.005, 0.005]],
-                      [[v, 0, 0], [-v, 0, 0]])
+    sim.add_particles(
+        R, [[0.007, 0.005, 0.005], [0.007 + 2 * R + gap, 0.005, 0.005]], [[v, 0, 0], [-v, 0, 0]]
+    )
     return sim
 
 

@@ -8,9 +8,15 @@ import pytest
 from grainflow import Simulation
 
 
-def dense_periodic(n_side: int = 8, law: str = "linear", tangential: str = "none",
-                   friction: float = 0.0, threads: int = 1, seed: int = 3,
-                   dt: float | None = None) -> Simulation:
+def dense_periodic(
+    n_side: int = 8,
+    law: str = "linear",
+    tangential: str = "none",
+    friction: float = 0.0,
+    threads: int = 1,
+    seed: int = 3,
+    dt: float | None = None,
+) -> Simulation:
     """A compressed simple-cubic crystal (1% overlap) with random velocities in a fully
     periodic box: every particle is in contact most of the time."""
     r = 5e-4
@@ -19,11 +25,20 @@ def dense_periodic(n_side: int = 8, law: str = "linear", tangential: str = "none
     sim = Simulation(3, (0, 0, 0), (L, L, L), (True, True, True), threads=threads, dt=dt, seed=seed)
     sim.add_material("m", 2500.0, 1e8, 0.3)
     if law == "linear":
-        sim.set_contact("linear", stiffness=1e4, tangential=tangential, friction=friction,
-                        restitution=1.0 if tangential == "none" else 0.9)
+        sim.set_contact(
+            "linear",
+            stiffness=1e4,
+            tangential=tangential,
+            friction=friction,
+            restitution=1.0 if tangential == "none" else 0.9,
+        )
     else:
-        sim.set_contact("hertz", tangential=tangential, friction=friction,
-                        restitution=1.0 if tangential == "none" else 0.8)
+        sim.set_contact(
+            "hertz",
+            tangential=tangential,
+            friction=friction,
+            restitution=1.0 if tangential == "none" else 0.8,
+        )
     rng = np.random.default_rng(seed)
     g = (np.indices((n_side,) * 3).reshape(3, -1).T + 0.5) * a
     g += rng.uniform(-0.002 * a, 0.002 * a, g.shape)
@@ -73,10 +88,12 @@ def test_momentum_conserved_periodic_with_friction():
 def pair_sim(x: list[list[float]], periodic: bool) -> Simulation:
     sim = Simulation(3, (0, 0, 0), (1.0, 1.0, 1.0), (periodic,) * 3, dt=2.0**-20)
     sim.add_material("m", 1000.0, 1e6, 0.3)
-    sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.8,
-                    tangential_damping=1.0)
-    sim.add_particles(0.0625, x, [[0.25, 0.125, 0.0], [-0.25, 0.0, 0.125]],
-                      [[1.0, 2.0, 0.5], [0.0, -1.0, 4.0]])
+    sim.set_contact(
+        "hertz", tangential="mindlin", friction=0.5, restitution=0.8, tangential_damping=1.0
+    )
+    sim.add_particles(
+        0.0625, x, [[0.25, 0.125, 0.0], [-0.25, 0.0, 0.125]], [[1.0, 2.0, 0.5], [0.0, -1.0, 4.0]]
+    )
     sim.prepare()
     return sim
 
@@ -99,8 +116,15 @@ def test_contact_across_periodic_boundary_equals_interior_contact():
 
 
 def settling_bed(threads: int) -> Simulation:
-    sim = Simulation(3, (0, 0, 0), (0.02, 0.02, 0.03), (True, True, False),
-                     gravity=(0, 0, -9.81), threads=threads, seed=7)
+    sim = Simulation(
+        3,
+        (0, 0, 0),
+        (0.02, 0.02, 0.03),
+        (True, True, False),
+        gravity=(0, 0, -9.81),
+        threads=threads,
+        seed=7,
+    )
     sim.add_material("glass", 2500.0, 1e7, 0.3)
     sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.7)
     sim.add_wall([0, 0, 0], [0, 0, 1], "glass")
@@ -112,8 +136,10 @@ def settling_bed(threads: int) -> Simulation:
 
 
 def snapshot(sim: Simulation) -> dict[str, np.ndarray]:
-    return {k: sim.array(k) for k in ("position", "velocity", "angular_velocity", "force",
-                                      "torque", "image")}
+    return {
+        k: sim.array(k)
+        for k in ("position", "velocity", "angular_velocity", "force", "torque", "image")
+    }
 
 
 def test_results_identical_for_1_and_2_threads():

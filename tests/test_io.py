@@ -12,6 +12,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+
 from grainflow.io import (
     H5MDWriter,
     VTKSeriesWriter,

@@ -21,15 +21,33 @@ EXAMPLE = (ROOT / "examples" / "two_spheres.toml").read_text()
 
 def test_issue_example_runs_and_conserves_momentum(tmp_path):
     """The issue's scenario, as written: a head-on Hertz collision with e = 0.8."""
-    assert main(["run", str(ROOT / "examples" / "two_spheres.toml"), "--out", str(tmp_path),
-                 "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(ROOT / "examples" / "two_spheres.toml"),
+                "--out",
+                str(tmp_path),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     with h5py.File(tmp_path / "run.h5", "r") as f:
         for name in ("position", "velocity", "angular_velocity", "radius", "id"):
             for part in ("step", "time", "value"):
                 assert f"particles/all/{name}/{part}" in f
-        for name in ("time", "kinetic_energy", "rotational_energy", "elastic_energy",
-                     "energy_ratio", "contact_count", "coordination_number", "pressure",
-                     "stress"):
+        for name in (
+            "time",
+            "kinetic_energy",
+            "rotational_energy",
+            "elastic_energy",
+            "energy_ratio",
+            "contact_count",
+            "coordination_number",
+            "pressure",
+            "stress",
+        ):
             assert f"observables/{name}/value" in f, name
         assert "wall_force_0" in f["observables"]
         assert "two glass spheres" in f.attrs["scenario"]
@@ -65,8 +83,9 @@ def test_resume_continues_the_run(tmp_path):
 
 def test_vtk_series_reads_back(tmp_path):
     sc = tmp_path / "s.toml"
-    sc.write_text(EXAMPLE.replace("vtk = false", "vtk = true").replace("duration = 0.01",
-                                                                        "duration = 5e-5"))
+    sc.write_text(
+        EXAMPLE.replace("vtk = false", "vtk = true").replace("duration = 0.01", "duration = 5e-5")
+    )
     assert main(["run", str(sc), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     frames = read_pvd(tmp_path / "o" / "vtk" / "particles.pvd")
     assert len(frames) == 6
@@ -78,22 +97,37 @@ def test_vtk_series_reads_back(tmp_path):
 @pytest.mark.parametrize(
     ("edit", "key", "reason"),
     [
-        (("radius = [0.0005, 0.0005]", "radius = [-0.0005, 0.0005]"), "particles[0].radius[0]",
-         "positive"),
+        (
+            ("radius = [0.0005, 0.0005]", "radius = [-0.0005, 0.0005]"),
+            "particles[0].radius[0]",
+            "positive",
+        ),
         (("density = 2500.0", "density = 0.0"), "materials[0].density", "positive"),
-        (("[0.006, 0.005, 0.005]]", "[0.016, 0.005, 0.005]]"), "particles[0].position[1][0]",
-         "outside the non-periodic box"),
+        (
+            ("[0.006, 0.005, 0.005]]", "[0.016, 0.005, 0.005]]"),
+            "particles[0].position[1][0]",
+            "outside the non-periodic box",
+        ),
         (("[0.006, 0.005, 0.005]]", "[0.0045, 0.005, 0.005]]"), "particles", "overlap"),
         (("seed = 1", "seed = 1\ncolour = 3"), "colour", "unknown key"),
         (("friction = 0.5", "friction = 0.5\nfrction = 1"), "contact.frction", "unknown key"),
         (('dt = "auto"', "dt = 1e-3"), "dt", "too large"),
-        (("youngs_modulus = 1.0e8", "youngs_modulus = nan"), "materials[0].youngs_modulus",
-         "finite"),
-        (("velocity = [[0.1, 0.0, 0.0]", "velocity = [[inf, 0.0, 0.0]"),
-         "particles[0].velocity[0][0]", "finite"),
+        (
+            ("youngs_modulus = 1.0e8", "youngs_modulus = nan"),
+            "materials[0].youngs_modulus",
+            "finite",
+        ),
+        (
+            ("velocity = [[0.1, 0.0, 0.0]", "velocity = [[inf, 0.0, 0.0]"),
+            "particles[0].velocity[0][0]",
+            "finite",
+        ),
         (('normal = "hertz"', 'normal = "hooke"'), "contact.normal", "one of"),
-        (('material = "glass"\nradius', 'material = "steel"\nradius'),
-         "particles[0].material", "no such material"),
+        (
+            ('material = "glass"\nradius', 'material = "steel"\nradius'),
+            "particles[0].material",
+            "no such material",
+        ),
     ],
 )
 def test_bad_input_clear_error(edit, key, reason):
@@ -109,8 +143,11 @@ def test_bad_input_clear_error(edit, key, reason):
 def test_cli_bad_input_exit_code_2_one_line(tmp_path):
     sc = tmp_path / "bad.toml"
     sc.write_text(EXAMPLE.replace("density = 2500.0", "density = -1.0"))
-    p = subprocess.run([sys.executable, "-m", "grainflow.cli", "run", str(sc), "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "grainflow.cli", "run", str(sc), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1
@@ -146,9 +183,16 @@ def test_lammps_data_round_trip_into_simulation(tmp_path):
     rng = np.random.default_rng(2)
     pos = (np.indices((4, 4, 2)).reshape(3, -1).T + 0.5) * 1.2e-3
     n = len(pos)
-    write_data(tmp_path / "s.data", ids=np.arange(1, n + 1) * 3, types=np.ones(n, int),
-               diameter=rng.uniform(0.9e-3, 1.1e-3, n), density=np.full(n, 2500.0),
-               position=pos, box_lo=[0, 0, 0], box_hi=[4.8e-3, 4.8e-3, 5e-3])
+    write_data(
+        tmp_path / "s.data",
+        ids=np.arange(1, n + 1) * 3,
+        types=np.ones(n, int),
+        diameter=rng.uniform(0.9e-3, 1.1e-3, n),
+        density=np.full(n, 2500.0),
+        position=pos,
+        box_lo=[0, 0, 0],
+        box_hi=[4.8e-3, 4.8e-3, 5e-3],
+    )
     sim = Simulation(3, (0, 0, 0), (4.8e-3, 4.8e-3, 5e-3), (True, True, False))
     sim.add_material("m", 2500, 1e7, 0.3)
     sim.add_lammps_data(tmp_path / "s.data")

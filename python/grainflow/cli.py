@@ -13,7 +13,9 @@ from grainflow.errors import ScenarioError
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="grainflow", description="Discrete element simulations of granular matter.")
+    p = argparse.ArgumentParser(
+        prog="grainflow", description="Discrete element simulations of granular matter."
+    )
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a TOML scenario")
     r.add_argument("scenario", type=Path)
@@ -38,14 +40,18 @@ def main(argv: list[str] | None = None) -> int:
             from grainflow.scenario import load
 
             sc = load(args.scenario)
-            summary = run_scenario(sc, args.out, threads=args.threads, progress=not args.no_progress)
+            summary = run_scenario(
+                sc, args.out, threads=args.threads, progress=not args.no_progress
+            )
             print(summary.text())
         elif args.command == "resume":
             from grainflow.runner import resume
 
             if not args.checkpoint.exists():
                 raise ScenarioError("checkpoint", str(args.checkpoint), "file not found")
-            print(resume(args.checkpoint, threads=args.threads, progress=not args.no_progress).text())
+            print(
+                resume(args.checkpoint, threads=args.threads, progress=not args.no_progress).text()
+            )
         else:
             from grainflow.io.h5md import summarize
 

@@ -78,10 +78,17 @@ class _Writers:
         self.output = output
         lo, hi, per = sim.box
         self.h5 = (
-            H5MDWriter(out / "run.h5", dimension=sim.dimension, box_lo=lo[: sim.dimension],
-                       box_hi=hi[: sim.dimension], periodic=per[: sim.dimension],
-                       scenario_text=sim.scenario_text, mode="a" if append else "w")
-            if output.h5 else None
+            H5MDWriter(
+                out / "run.h5",
+                dimension=sim.dimension,
+                box_lo=lo[: sim.dimension],
+                box_hi=hi[: sim.dimension],
+                periodic=per[: sim.dimension],
+                scenario_text=sim.scenario_text,
+                mode="a" if append else "w",
+            )
+            if output.h5
+            else None
         )
         self.vtk = VTKSeriesWriter(out / "vtk", append=append) if output.vtk else None
         self.frames = 0
@@ -91,8 +98,10 @@ class _Writers:
         step, t = sim.step, sim.time
         obs = sim.observables()
         if self.h5 is not None:
-            arrays = {k: sim.array(k) for k in ("position", "velocity", "angular_velocity",
-                                                "radius", "id")}
+            arrays = {
+                k: sim.array(k)
+                for k in ("position", "velocity", "angular_velocity", "radius", "id")
+            }
             self.h5.write_frame(step, t, arrays)
             o = {k: v for k, v in obs.items() if k not in ("step", "wall_forces")}
             for k, f in enumerate(obs["wall_forces"]):
@@ -101,9 +110,14 @@ class _Writers:
             if self.output.contacts:
                 self.h5.write_contacts(step, t, sim.contacts())
         if self.vtk is not None:
-            self.vtk.write(step, t, {k: sim.array(k) for k in ("position", "velocity",
-                                                                "angular_velocity", "radius",
-                                                                "id")})
+            self.vtk.write(
+                step,
+                t,
+                {
+                    k: sim.array(k)
+                    for k in ("position", "velocity", "angular_velocity", "radius", "id")
+                },
+            )
         self.frames += 1
         return obs
 
@@ -121,14 +135,21 @@ def _at_rest(stop: StopSpec, obs: dict[str, Any], t: float) -> bool:
     return stop.kinetic_energy_below is not None and ek < stop.kinetic_energy_below
 
 
-def execute(sim: Simulation, *, duration: float, output: OutputSpec, stop: StopSpec,
-            out: Path, progress: bool = True, append: bool = False) -> RunSummary:
+def execute(
+    sim: Simulation,
+    *,
+    duration: float,
+    output: OutputSpec,
+    stop: StopSpec,
+    out: Path,
+    progress: bool = True,
+    append: bool = False,
+) -> RunSummary:
     """Run ``sim`` until ``duration`` (absolute simulated time) writing into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     sim.prepare()
     writers = _Writers(sim, out, output, append)
-    extra = {"out": str(out), "duration": duration, "output": asdict(output),
-             "stop": asdict(stop)}
+    extra = {"out": str(out), "duration": duration, "output": asdict(output), "stop": asdict(stop)}
     start_step = sim.step
     t0 = _time.perf_counter()
     state = {"stopped": False, "obs": None}
@@ -177,19 +198,33 @@ def execute(sim: Simulation, *, duration: float, output: OutputSpec, stop: StopS
     )
 
 
-def run_scenario(sc: Scenario, out: str | Path, *, threads: int | None = None,
-                 progress: bool = True) -> RunSummary:
+def run_scenario(
+    sc: Scenario, out: str | Path, *, threads: int | None = None, progress: bool = True
+) -> RunSummary:
     """Run a validated scenario into the folder ``out``."""
     if threads is not None:
         sc.sim.set_threads(threads)
-    return execute(sc.sim, duration=sc.duration, output=sc.output, stop=sc.stop,
-                   out=Path(out), progress=progress)
+    return execute(
+        sc.sim,
+        duration=sc.duration,
+        output=sc.output,
+        stop=sc.stop,
+        out=Path(out),
+        progress=progress,
+    )
 
 
-def resume(checkpoint: str | Path, *, threads: int | None = None,
-           progress: bool = True) -> RunSummary:
+def resume(
+    checkpoint: str | Path, *, threads: int | None = None, progress: bool = True
+) -> RunSummary:
     """Continue a run from its checkpoint, appending to its output folder."""
     sim, extra = Simulation.load_checkpoint(checkpoint, threads=threads)
-    return execute(sim, duration=float(extra["duration"]), output=OutputSpec(**extra["output"]),
-                   stop=StopSpec(**extra["stop"]), out=Path(extra["out"]),
-                   progress=progress, append=True)
+    return execute(
+        sim,
+        duration=float(extra["duration"]),
+        output=OutputSpec(**extra["output"]),
+        stop=StopSpec(**extra["stop"]),
+        out=Path(extra["out"]),
+        progress=progress,
+        append=True,
+    )

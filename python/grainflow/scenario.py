@@ -40,8 +40,9 @@ class _Table:
             raise ScenarioError(self.key(k), None, "is required")
         return default
 
-    def number(self, k: str, default: Any = _MISSING, *, positive: bool = False,
-               nonneg: bool = False) -> Any:
+    def number(
+        self, k: str, default: Any = _MISSING, *, positive: bool = False, nonneg: bool = False
+    ) -> Any:
         v = self.raw(k, default)
         if v is None:
             return None
@@ -72,7 +73,9 @@ class _Table:
             raise ScenarioError(self.key(k), v, "must be true or false")
         return v
 
-    def string(self, k: str, default: Any = _MISSING, choices: tuple[str, ...] | None = None) -> Any:
+    def string(
+        self, k: str, default: Any = _MISSING, choices: tuple[str, ...] | None = None
+    ) -> Any:
         v = self.raw(k, default)
         if v is None:
             return v
@@ -166,8 +169,9 @@ def _apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> None:
         node[parts[-1]] = v
 
 
-def parse_scenario(text: str, *, base: Path | None = None,
-                   overrides: dict[str, Any] | None = None) -> Scenario:
+def parse_scenario(
+    text: str, *, base: Path | None = None, overrides: dict[str, Any] | None = None
+) -> Scenario:
     """Validate a scenario given as TOML text and build its simulation.
 
     ``base`` is the folder relative paths are resolved against; ``overrides`` maps dotted
@@ -209,9 +213,19 @@ def parse_scenario(text: str, *, base: Path | None = None,
     g = gr.vector("acceleration", dim, [0.0, 0.0, 0.0])
     gr.finish()
 
-    sim = Simulation(dim, lo, hi, periodic, gravity=g, background_damping=gamma_b,
-                     dt=None if dt == "auto" else dt, skin=skin, threads=threads, seed=seed,
-                     max_initial_overlap=max_ov)
+    sim = Simulation(
+        dim,
+        lo,
+        hi,
+        periodic,
+        gravity=g,
+        background_damping=gamma_b,
+        dt=None if dt == "auto" else dt,
+        skin=skin,
+        threads=threads,
+        seed=seed,
+        max_initial_overlap=max_ov,
+    )
     names: list[str] = []
     for m in top.tables("materials"):
         name = m.string("name")
@@ -231,7 +245,9 @@ def parse_scenario(text: str, *, base: Path | None = None,
     def material(t: _Table) -> str:
         name = t.string("material", names[0] if len(names) == 1 else _MISSING)
         if name not in names:
-            raise ScenarioError(t.key("material"), name, f"no such material (have {', '.join(names)})")
+            raise ScenarioError(
+                t.key("material"), name, f"no such material (have {', '.join(names)})"
+            )
         return name
 
     c = top.table("contact")
@@ -242,7 +258,9 @@ def parse_scenario(text: str, *, base: Path | None = None,
     if restitution is not None and not 0 < restitution <= 1:
         raise ScenarioError("contact.restitution", restitution, "must be in (0, 1]")
     if restitution is not None and damping is not None:
-        raise ScenarioError("contact.damping", damping, "give either damping or restitution, not both")
+        raise ScenarioError(
+            "contact.damping", damping, "give either damping or restitution, not both"
+        )
     stiffness = c.number("stiffness", None, positive=True)
     if normal == "linear" and stiffness is None:
         raise ScenarioError("contact.stiffness", None, "the linear law needs a stiffness (N/m)")
@@ -254,8 +272,13 @@ def parse_scenario(text: str, *, base: Path | None = None,
         e = p.number("restitution", None)
         if e is not None and not 0 < e <= 1:
             raise ScenarioError(p.key("restitution"), e, "must be in (0, 1]")
-        pairs.append({"materials": mats, "friction": p.number("friction", None, nonneg=True),
-                      "restitution": e})
+        pairs.append(
+            {
+                "materials": mats,
+                "friction": p.number("friction", None, nonneg=True),
+                "restitution": e,
+            }
+        )
         p.finish()
     sim.set_contact(
         normal,
@@ -270,7 +293,7 @@ def parse_scenario(text: str, *, base: Path | None = None,
     )
     c.finish()
 
-    for k, w in enumerate(top.tables("walls")):
+    for w in top.tables("walls"):
         w.string("kind", "plane", ("plane",))
         point = w.vector("point", dim)
         normal_v = w.vector("normal", dim)
@@ -289,7 +312,7 @@ def parse_scenario(text: str, *, base: Path | None = None,
         w.finish()
         sim.add_wall(point, normal_v, mat, motion)
 
-    for k, p in enumerate(top.tables("particles")):
+    for p in top.tables("particles"):
         kind = p.string("kind", choices=("list", "lattice", "random", "lammps_data"))
         key = p.path
         if kind == "list":
@@ -315,8 +338,9 @@ def parse_scenario(text: str, *, base: Path | None = None,
             vel = p.vector("velocity", dim, None)
             jitter = p.number("jitter", 0.0, nonneg=True)
             p.finish()
-            sim.add_lattice(r, plo, phi, spacing=spacing, material=mat, velocity=vel,
-                            jitter=jitter, key=key)
+            sim.add_lattice(
+                r, plo, phi, spacing=spacing, material=mat, velocity=vel, jitter=jitter, key=key
+            )
         elif kind == "random":
             mat = material(p)
             count = p.integer("count", minimum=1)
@@ -379,8 +403,12 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
         raise ScenarioError("scenario", str(path), f"cannot be read: {e.strerror}") from None
     sc = parse_scenario(text, base=path.resolve().parent, overrides=overrides)
     sc.path = path
-    sc.sim.scenario = {"path": str(path), "duration": sc.duration,
-                       "output": sc.output.__dict__, "stop": sc.stop.__dict__}
+    sc.sim.scenario = {
+        "path": str(path),
+        "duration": sc.duration,
+        "output": sc.output.__dict__,
+        "stop": sc.stop.__dict__,
+    }
     return sc
 
 

@@ -31,7 +31,7 @@ def _core_error(e: ValueError, key_prefix: str | None = None) -> ScenarioError:
     key, _, rest = str(e).partition(" = ")
     value, _, reason = rest.partition(": ")
     if key_prefix and key.startswith("particles"):
-        key = key_prefix + key[len("particles"):]
+        key = key_prefix + key[len("particles") :]
     return ScenarioError(key, value, reason)
 
 
@@ -141,7 +141,9 @@ class Simulation:
     # ------------------------------------------------------------------ set-up
     def _check_open(self, what: str) -> None:
         if self._engine is not None:
-            raise ScenarioError(what, "...", "cannot change once the engine is built (after the first run)")
+            raise ScenarioError(
+                what, "...", "cannot change once the engine is built (after the first run)"
+            )
 
     def add_material(
         self, name: str, density: float, youngs_modulus: float, poisson_ratio: float
@@ -181,7 +183,9 @@ class Simulation:
         """
         self._check_open("contact")
         if normal not in NORMAL_LAWS:
-            raise ScenarioError("contact.normal", normal, f"must be one of {', '.join(NORMAL_LAWS)}")
+            raise ScenarioError(
+                "contact.normal", normal, f"must be one of {', '.join(NORMAL_LAWS)}"
+            )
         if tangential not in TANGENTIAL_LAWS:
             raise ScenarioError(
                 "contact.tangential", tangential, f"must be one of {', '.join(TANGENTIAL_LAWS)}"
@@ -255,10 +259,16 @@ class Simulation:
         r = np.asarray(radius, dtype=float)
         r = np.full(n, float(r)) if r.ndim == 0 else r
         if r.shape != (n,):
-            raise ScenarioError(f"{key}.radius", f"{r.shape[0]} values", f"expected {n}, one per position")
+            raise ScenarioError(
+                f"{key}.radius", f"{r.shape[0]} values", f"expected {n}, one per position"
+            )
         for i in np.flatnonzero(~(np.isfinite(r) & (r > 0))):
-            raise ScenarioError(f"{key}.radius[{i}]", float(r[i]), "must be a positive finite number")
-        vel = _arr3(f"{key}.velocity", np.zeros(3) if velocity is None else velocity, n, self.dimension)
+            raise ScenarioError(
+                f"{key}.radius[{i}]", float(r[i]), "must be a positive finite number"
+            )
+        vel = _arr3(
+            f"{key}.velocity", np.zeros(3) if velocity is None else velocity, n, self.dimension
+        )
         w = np.zeros(3) if angular_velocity is None else angular_velocity
         if self.dimension == 2 and np.ndim(w) == 0:
             w = [0.0, 0.0, float(w)]
@@ -291,8 +301,13 @@ class Simulation:
     def _push(self, b: dict[str, Any]) -> None:
         try:
             self._engine.add_particles(
-                b["radius"], b["position"], b["velocity"], b["angular_velocity"],
-                b["material"], b["frozen"], b["ids"],
+                b["radius"],
+                b["position"],
+                b["velocity"],
+                b["angular_velocity"],
+                b["material"],
+                b["frozen"],
+                b["ids"],
             )
         except ValueError as e:
             raise _core_error(e, b["key"]) from None
@@ -326,7 +341,8 @@ class Simulation:
         lo3 = _vec(f"{key}.lo", lo, self.dimension)
         hi3 = _vec(f"{key}.hi", hi, self.dimension)
         axes = [
-            np.arange(lo3[k] + radius, hi3[k] - radius + 1e-12 * a, a) if k < self.dimension
+            np.arange(lo3[k] + radius, hi3[k] - radius + 1e-12 * a, a)
+            if k < self.dimension
             else np.array([0.0])
             for k in range(3)
         ]
@@ -392,11 +408,22 @@ class Simulation:
             r = radii[n]
             placed = False
             for _ in range(max_attempts):
-                x = np.array([self.rng.uniform(lo3[k] + (0 if per[k] else r),
-                                               hi3[k] - (0 if per[k] else r)) if k < d else 0.0
-                              for k in range(3)])
-                if any(np.dot(x - np.array(w["point"]), np.array(w["normal"]))
-                       / np.linalg.norm(w["normal"]) < r for w in self.walls):
+                x = np.array(
+                    [
+                        self.rng.uniform(
+                            lo3[k] + (0 if per[k] else r), hi3[k] - (0 if per[k] else r)
+                        )
+                        if k < d
+                        else 0.0
+                        for k in range(3)
+                    ]
+                )
+                if any(
+                    np.dot(x - np.array(w["point"]), np.array(w["normal"]))
+                    / np.linalg.norm(w["normal"])
+                    < r
+                    for w in self.walls
+                ):
                     continue
                 c = ckey(x)
                 ok = True
@@ -418,7 +445,8 @@ class Simulation:
                     break
             if not placed:
                 raise ScenarioError(
-                    f"{key}.count", count,
+                    f"{key}.count",
+                    count,
                     f"could only place {n} particles without overlap in the region; "
                     "enlarge the region or lower the count",
                 )
@@ -430,8 +458,9 @@ class Simulation:
             grid.setdefault(ckey(x), []).append(len(all_pos) - 1)
         self.add_particles(radii, out, velocity, material=material, key=key)
 
-    def add_lammps_data(self, path: str | Path, *, material: str | None = None,
-                        key: str = "particles") -> int:
+    def add_lammps_data(
+        self, path: str | Path, *, material: str | None = None, key: str = "particles"
+    ) -> int:
         """Add the particles of a LAMMPS data file (atom_style sphere), keeping its ids,
         velocities and angular velocities. Returns the number added."""
         from grainflow.io.lammps import read_data
@@ -439,8 +468,13 @@ class Simulation:
         d = read_data(path)
         pos = d.position.copy()
         self.add_particles(
-            0.5 * d.diameter, pos, d.velocity, d.angular_velocity, material=material,
-            ids=d.ids, key=key,
+            0.5 * d.diameter,
+            pos,
+            d.velocity,
+            d.angular_velocity,
+            material=material,
+            ids=d.ids,
+            key=key,
         )
         return len(d.ids)
 
@@ -634,7 +668,9 @@ class Simulation:
         tmp.replace(path)
 
     @classmethod
-    def load_checkpoint(cls, path: str | Path, threads: int | None = None) -> tuple[Simulation, dict]:
+    def load_checkpoint(
+        cls, path: str | Path, threads: int | None = None
+    ) -> tuple[Simulation, dict]:
         """Restore a simulation written by :meth:`save_checkpoint`; returns (sim, extra)."""
         import h5py
 
@@ -645,10 +681,17 @@ class Simulation:
             text = str(f.attrs["scenario_text"])
         c = meta["config"]
         sim = cls(
-            c["dimension"], c["domain"]["lo"], c["domain"]["hi"], c["domain"]["periodic"],
-            gravity=c["gravity"], background_damping=c["background_damping"], dt=c["dt"],
-            skin=c["skin"], threads=c["threads"] if threads is None else threads,
-            seed=meta["seed"], max_initial_overlap=c["max_initial_overlap"],
+            c["dimension"],
+            c["domain"]["lo"],
+            c["domain"]["hi"],
+            c["domain"]["periodic"],
+            gravity=c["gravity"],
+            background_damping=c["background_damping"],
+            dt=c["dt"],
+            skin=c["skin"],
+            threads=c["threads"] if threads is None else threads,
+            seed=meta["seed"],
+            max_initial_overlap=c["max_initial_overlap"],
         )
         sim.materials = c["materials"]
         sim.walls = c["walls"]

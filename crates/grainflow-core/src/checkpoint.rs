@@ -19,7 +19,9 @@ impl Engine {
     /// [`Engine::set_threads`].
     pub fn from_checkpoint(bytes: &[u8], threads: usize) -> Result<Engine> {
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
-            return Err(Error::Checkpoint("not a grainflow checkpoint (bad header)".into()));
+            return Err(Error::Checkpoint(
+                "not a grainflow checkpoint (bad header)".into(),
+            ));
         }
         let mut e: Engine =
             bincode::deserialize(&bytes[8..]).map_err(|e| Error::Checkpoint(e.to_string()))?;

@@ -119,10 +119,10 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
     if let Some(d) = c.damping {
         check_nonneg("contact.damping", d)?;
     }
-    if c.damping.is_some() && c.restitution.is_some() {
+    if let (Some(d), Some(_)) = (c.damping, c.restitution) {
         return Err(Error::invalid(
             "contact.damping",
-            c.damping.unwrap(),
+            d,
             "give either damping or restitution, not both",
         ));
     }
@@ -252,6 +252,7 @@ pub struct ContactForce {
 ///
 /// `hist` is the accumulated tangential displacement of i relative to j (m).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     law: &PairLaw,
     delta: f64,
@@ -272,7 +273,10 @@ pub fn evaluate(
         }
         NormalKind::Hertz => {
             let ks = law.kn * sq;
-            let c = law.cn_abs * m_eff * sq + law.cn_rel * (m_eff * ks).sqrt();
+            let mut c = law.cn_abs * m_eff * sq;
+            if law.cn_rel != 0.0 {
+                c += law.cn_rel * (m_eff * ks).sqrt();
+            }
             (ks * delta - c * vn).max(0.0)
         }
     };
@@ -295,11 +299,15 @@ pub fn evaluate(
             };
             // rotate the stored displacement into the current tangent plane, keep |xi|
             let h = *hist;
-            let h2 = norm2(h);
-            let mut xi = sub(h, scale(n, dot(h, n)));
-            let x2 = norm2(xi);
-            if x2 > 0.0 {
-                xi = scale(xi, (h2 / x2).sqrt());
+            let hn = dot(h, n);
+            let mut xi = h;
+            if hn != 0.0 {
+                let h2 = norm2(h);
+                xi = sub(h, scale(n, hn));
+                let x2 = norm2(xi);
+                if x2 > 0.0 {
+                    xi = scale(xi, (h2 / x2).sqrt());
+                }
             }
             xi = add(xi, scale(vt, dt));
             let mut f = [

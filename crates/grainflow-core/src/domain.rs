@@ -13,29 +13,39 @@ pub struct Domain {
     pub periodic: [bool; 3],
     /// Box lengths.
     pub len: V3,
-    /// 1 / length on periodic axes, 0 elsewhere (branch-free minimum image).
-    inv_len_p: V3,
+    /// Half length on periodic axes, infinity elsewhere (minimum image by comparison).
+    half_p: V3,
 }
 
 impl Domain {
     /// Build a box.
     pub fn new(lo: V3, hi: V3, periodic: [bool; 3]) -> Self {
         let len = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        let mut inv = [0.0; 3];
+        let mut half = [f64::INFINITY; 3];
         for a in 0..3 {
             if periodic[a] {
-                inv[a] = 1.0 / len[a];
+                half[a] = 0.5 * len[a];
             }
         }
-        Domain { lo, hi, periodic, len, inv_len_p: inv }
+        Domain {
+            lo,
+            hi,
+            periodic,
+            len,
+            half_p: half,
+        }
     }
 
-    /// Minimum-image displacement a - b.
+    /// Minimum-image displacement a - b, for wrapped positions (|a - b| < L per axis).
     #[inline(always)]
     pub fn delta(&self, a: V3, b: V3) -> V3 {
         let mut d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
         for k in 0..3 {
-            d[k] -= self.len[k] * (d[k] * self.inv_len_p[k]).round();
+            if d[k] > self.half_p[k] {
+                d[k] -= self.len[k];
+            } else if d[k] < -self.half_p[k] {
+                d[k] += self.len[k];
+            }
         }
         d
     }
@@ -44,16 +54,17 @@ impl Domain {
     #[inline(always)]
     pub fn wrap(&self, x: &mut V3, image: &mut [i32; 3]) {
         for k in 0..3 {
-            if self.periodic[k] {
-                let s = ((x[k] - self.lo[k]) * self.inv_len_p[k]).floor();
-                if s != 0.0 {
-                    x[k] -= s * self.len[k];
-                    // Guard against x == hi after rounding.
-                    if x[k] >= self.hi[k] {
-                        x[k] -= self.len[k];
-                        image[k] += 1;
-                    }
-                    image[k] += s as i32;
+            if self.periodic[k] && (x[k] < self.lo[k] || x[k] >= self.hi[k]) {
+                let s = ((x[k] - self.lo[k]) / self.len[k]).floor();
+                x[k] -= s * self.len[k];
+                image[k] += s as i32;
+                // rounding can land exactly on hi
+                if x[k] >= self.hi[k] {
+                    x[k] -= self.len[k];
+                    image[k] += 1;
+                }
+                if x[k] < self.lo[k] {
+                    x[k] = self.lo[k];
                 }
             }
         }

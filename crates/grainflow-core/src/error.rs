@@ -31,8 +31,16 @@ pub enum Error {
 
 impl Error {
     /// Build an [`Error::Invalid`].
-    pub fn invalid(key: impl Into<String>, value: impl fmt::Display, reason: impl Into<String>) -> Self {
-        Error::Invalid { key: key.into(), value: value.to_string(), reason: reason.into() }
+    pub fn invalid(
+        key: impl Into<String>,
+        value: impl fmt::Display,
+        reason: impl Into<String>,
+    ) -> Self {
+        Error::Invalid {
+            key: key.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
     }
 }
 

@@ -7,6 +7,8 @@
 //! A run is bit-for-bit independent of the number of threads and restartable bit for
 //! bit from a checkpoint ([`checkpoint`]).
 #![warn(missing_docs)]
+// Component loops over x, y, z read best as index loops in numeric code.
+#![allow(clippy::needless_range_loop)]
 
 pub mod checkpoint;
 pub mod config;

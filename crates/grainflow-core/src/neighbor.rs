@@ -10,11 +10,9 @@ use crate::vec3::*;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Per-pair data stored beside the list.
+/// Per-pair forces of the last evaluation, stored beside the list.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
 pub struct PairData {
-    /// Tangential history: displacement of i relative to j in the tangent plane (m).
-    pub hist: V3,
     /// Force on i from j of the last evaluation (N); zero when not touching.
     pub force: V3,
     /// n x F_t of the last evaluation; torque on i is -R_i times it, on j -R_j times it.
@@ -30,8 +28,11 @@ pub struct NeighborList {
     pub row_start: Vec<u32>,
     /// Neighbour slot of each pair (j > i).
     pub j: Vec<u32>,
-    /// Per pair data.
+    /// Per pair forces.
     pub pairs: Vec<PairData>,
+    /// Per pair tangential history: displacement of i relative to j in the tangent
+    /// plane (m); zero when not touching.
+    pub hist: Vec<V3>,
     /// Reverse index starts, length N + 1: pairs where the particle is the j.
     pub rev_start: Vec<u32>,
     /// Pair indices of the reverse index.
@@ -87,7 +88,12 @@ impl Grid {
         for a in 0..axes {
             inv[a] = n[a] as f64 / ext[a];
         }
-        Grid { n, lo, inv, periodic: domain.periodic }
+        Grid {
+            n,
+            lo,
+            inv,
+            periodic: domain.periodic,
+        }
     }
 
     #[inline]
@@ -173,7 +179,11 @@ impl NeighborList {
         let grid = Grid::new(domain, p, cutoff, dimension);
         let ncell = grid.n[0] * grid.n[1] * grid.n[2];
         // spatial sort: stable counting sort by cell index
-        let cell_of: Vec<usize> = p.pos.par_iter().map(|x| grid.index(grid.coord(*x))).collect();
+        let cell_of: Vec<usize> = p
+            .pos
+            .par_iter()
+            .map(|x| grid.index(grid.coord(*x)))
+            .collect();
         let mut count = vec![0u32; ncell + 1];
         for &c in &cell_of {
             count[c + 1] += 1;
@@ -237,28 +247,30 @@ impl NeighborList {
         // carry the history over
         let old_start = std::mem::take(&mut self.row_start);
         let old_j = std::mem::take(&mut self.j);
-        let old_pairs = std::mem::take(&mut self.pairs);
+        let old_hist = std::mem::take(&mut self.hist);
         let have_old = old_start.len() == n + 1;
-        let mut pairs = vec![PairData::default(); total as usize];
-        if have_old && !old_pairs.is_empty() {
+        let pairs = vec![PairData::default(); total as usize];
+        let mut hist = vec![[0.0; 3]; total as usize];
+        if have_old && !old_hist.is_empty() {
             let rs = &row_start;
             let jv_ref = &jv;
             let permr = &perm;
-            pairs
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(k, pd)| {
-                    // row of pair k: binary search in row_start
-                    let a = rs.partition_point(|&s| s as usize <= k) - 1;
-                    let b = jv_ref[k] as usize;
-                    let (oa, ob) = (permr[a], permr[b]);
-                    let (lo_, hi_, flip) = if oa < ob { (oa, ob, false) } else { (ob, oa, true) };
-                    let (s, e) = (old_start[lo_] as usize, old_start[lo_ + 1] as usize);
-                    if let Ok(pos_) = old_j[s..e].binary_search(&(hi_ as u32)) {
-                        let h = old_pairs[s + pos_].hist;
-                        pd.hist = if flip { scale(h, -1.0) } else { h };
-                    }
-                });
+            hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
+                // row of pair k: binary search in row_start
+                let a = rs.partition_point(|&s| s as usize <= k) - 1;
+                let b = jv_ref[k] as usize;
+                let (oa, ob) = (permr[a], permr[b]);
+                let (lo_, hi_, flip) = if oa < ob {
+                    (oa, ob, false)
+                } else {
+                    (ob, oa, true)
+                };
+                let (s, e) = (old_start[lo_] as usize, old_start[lo_ + 1] as usize);
+                if let Ok(pos_) = old_j[s..e].binary_search(&(hi_ as u32)) {
+                    let h = old_hist[s + pos_];
+                    *pd = if flip { scale(h, -1.0) } else { h };
+                }
+            });
         }
         // reverse index
         let mut rev_count = vec![0u32; n + 1];
@@ -283,6 +295,7 @@ impl NeighborList {
         self.row_start = row_start;
         self.j = jv;
         self.pairs = pairs;
+        self.hist = hist;
         self.rev_start = rev_start;
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();

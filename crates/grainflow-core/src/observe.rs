@@ -71,7 +71,11 @@ impl Engine {
                 mom = add(mom, scale(p.vel[i], p.mass[i]));
             }
         }
-        let vmean = if mtot > 0.0 { scale(mom, 1.0 / mtot) } else { [0.0; 3] };
+        let vmean = if mtot > 0.0 {
+            scale(mom, 1.0 / mtot)
+        } else {
+            [0.0; 3]
+        };
         let mut s = [[0.0; 3]; 3];
         for i in 0..n {
             if p.frozen[i] {
@@ -100,7 +104,7 @@ impl Engine {
                 cc += 1;
                 let reff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
                 let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
-                ee += contact::elastic_energy(law, delta, reff, nl.pairs[k].hist);
+                ee += contact::elastic_energy(law, delta, reff, nl.hist[k]);
                 let f = nl.pairs[k].force;
                 for a in 0..3 {
                     for b in 0..3 {
@@ -140,10 +144,18 @@ impl Engine {
             kinetic_energy: ke,
             rotational_energy: re,
             elastic_energy: ee,
-            energy_ratio: if ee > 0.0 { (ke + re) / ee } else { f64::INFINITY },
+            energy_ratio: if ee > 0.0 {
+                (ke + re) / ee
+            } else {
+                f64::INFINITY
+            },
             contact_count: cc,
             wall_contact_count: wc,
-            coordination_number: if n > 0 { 2.0 * cc as f64 / n as f64 } else { 0.0 },
+            coordination_number: if n > 0 {
+                2.0 * cc as f64 / n as f64
+            } else {
+                0.0
+            },
             stress: s,
             pressure,
             wall_forces: self.walls.iter().map(|w| w.force).collect(),
@@ -170,7 +182,8 @@ impl Engine {
                 c.i.push(p.id[i]);
                 c.j.push(p.id[j] as i64);
                 // point on the plane of overlap, midway in the overlap zone
-                c.point.push(sub(p.pos[i], scale(nrm, p.radius[i] - 0.5 * delta)));
+                c.point
+                    .push(sub(p.pos[i], scale(nrm, p.radius[i] - 0.5 * delta)));
                 c.normal.push(nrm);
                 c.overlap.push(delta);
                 c.force_normal.push(fnv);

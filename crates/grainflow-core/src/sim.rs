@@ -128,11 +128,19 @@ impl Engine {
         }
         check_vec("gravity.acceleration", c.gravity)?;
         if c.dimension == 2 && c.gravity[2] != 0.0 {
-            return Err(Error::invalid("gravity.acceleration[2]", c.gravity[2], "must be 0 in 2D"));
+            return Err(Error::invalid(
+                "gravity.acceleration[2]",
+                c.gravity[2],
+                "must be 0 in 2D",
+            ));
         }
         check_nonneg("background_damping", c.background_damping)?;
         if c.materials.is_empty() {
-            return Err(Error::invalid("materials", "[]", "at least one material is needed"));
+            return Err(Error::invalid(
+                "materials",
+                "[]",
+                "at least one material is needed",
+            ));
         }
         for (k, m) in c.materials.iter().enumerate() {
             check_positive(&format!("materials[{k}].density"), m.density)?;
@@ -146,7 +154,11 @@ impl Engine {
                 ));
             }
             if c.materials[..k].iter().any(|o| o.name == m.name) {
-                return Err(Error::invalid(format!("materials[{k}].name"), &m.name, "duplicate name"));
+                return Err(Error::invalid(
+                    format!("materials[{k}].name"),
+                    &m.name,
+                    "duplicate name",
+                ));
             }
         }
         let table = contact::build_table(&c.contact, &c.materials)?;
@@ -162,10 +174,18 @@ impl Engine {
             check_vec(&format!("walls[{k}].point"), w.point)?;
             check_vec(&format!("walls[{k}].normal"), w.normal)?;
             if norm(w.normal) == 0.0 {
-                return Err(Error::invalid(format!("walls[{k}].normal"), "[0, 0, 0]", "must be non-zero"));
+                return Err(Error::invalid(
+                    format!("walls[{k}].normal"),
+                    "[0, 0, 0]",
+                    "must be non-zero",
+                ));
             }
             if c.dimension == 2 && w.normal[2] != 0.0 {
-                return Err(Error::invalid(format!("walls[{k}].normal[2]"), w.normal[2], "must be 0 in 2D"));
+                return Err(Error::invalid(
+                    format!("walls[{k}].normal[2]"),
+                    w.normal[2],
+                    "must be 0 in 2D",
+                ));
             }
             let m = mat_index(&w.material, format!("walls[{k}].material"))?;
             let motion = Motion::from(&w.motion);
@@ -173,7 +193,10 @@ impl Engine {
                 Motion::Velocity(v) => {
                     check_vec(&format!("walls[{k}].motion.velocity"), v)?;
                 }
-                Motion::Oscillation { amplitude, frequency } => {
+                Motion::Oscillation {
+                    amplitude,
+                    frequency,
+                } => {
                     check_vec(&format!("walls[{k}].motion.amplitude"), amplitude)?;
                     check_positive(&format!("walls[{k}].motion.frequency"), frequency)?;
                 }
@@ -227,12 +250,19 @@ impl Engine {
 
     /// Number of worker threads in use.
     pub fn threads(&self) -> usize {
-        self.pool.as_ref().map(|p| p.current_num_threads()).unwrap_or(1)
+        self.pool
+            .as_ref()
+            .map(|p| p.current_num_threads())
+            .unwrap_or(1)
     }
 
     /// Index of a material by name.
     pub fn material_index(&self, name: &str) -> Option<u32> {
-        self.config.materials.iter().position(|m| m.name == name).map(|i| i as u32)
+        self.config
+            .materials
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| i as u32)
     }
 
     /// Add particles; every value is checked (key `particles`, index in the batch).
@@ -256,7 +286,11 @@ impl Engine {
         }
         if let Some(ids) = &np.id {
             if ids.len() != n {
-                return Err(Error::invalid("particles.id", format!("{} entries", ids.len()), format!("expected {n}")));
+                return Err(Error::invalid(
+                    "particles.id",
+                    format!("{} entries", ids.len()),
+                    format!("expected {n}"),
+                ));
             }
         }
         let d = &self.domain;
@@ -265,7 +299,10 @@ impl Engine {
             check_positive(&format!("particles.radius[{i}]"), r)?;
             check_vec(&format!("particles.position[{i}]"), np.position[i])?;
             check_vec(&format!("particles.velocity[{i}]"), np.velocity[i])?;
-            check_vec(&format!("particles.angular_velocity[{i}]"), np.angular_velocity[i])?;
+            check_vec(
+                &format!("particles.angular_velocity[{i}]"),
+                np.angular_velocity[i],
+            )?;
             for a in 0..self.dimension as usize {
                 let x = np.position[i][a];
                 if !d.periodic[a] && (x < d.lo[a] || x > d.hi[a]) {
@@ -289,7 +326,11 @@ impl Engine {
                 }
             }
             if np.material[i] as usize >= self.n_mat {
-                return Err(Error::invalid(format!("particles.material[{i}]"), np.material[i], "no such material"));
+                return Err(Error::invalid(
+                    format!("particles.material[{i}]"),
+                    np.material[i],
+                    "no such material",
+                ));
             }
         }
         let mut ids = Vec::with_capacity(n);
@@ -301,10 +342,20 @@ impl Engine {
             ids.push(id);
         }
         {
-            let mut all: Vec<u64> = self.particles.id.iter().cloned().chain(ids.iter().cloned()).collect();
+            let mut all: Vec<u64> = self
+                .particles
+                .id
+                .iter()
+                .cloned()
+                .chain(ids.iter().cloned())
+                .collect();
             all.sort_unstable();
             if let Some(w) = all.windows(2).find(|w| w[0] == w[1]) {
-                return Err(Error::invalid("particles.id", w[0], "duplicate particle id"));
+                return Err(Error::invalid(
+                    "particles.id",
+                    w[0],
+                    "duplicate particle id",
+                ));
             }
         }
         let p = &mut self.particles;
@@ -333,7 +384,9 @@ impl Engine {
         }
         self.wall_hist.resize(p.len() * nw, [0.0; 3]);
         self.wall_force.resize(p.len() * nw, [0.0; 3]);
-        self.next_id = self.next_id.max(ids.iter().cloned().max().map(|m| m + 1).unwrap_or(0));
+        self.next_id = self
+            .next_id
+            .max(ids.iter().cloned().max().map(|m| m + 1).unwrap_or(0));
         self.prepared = false;
         // invalidate the list (history is kept by id at the next rebuild only when the
         // slot count is unchanged; new particles force a full rebuild)
@@ -390,7 +443,11 @@ impl Engine {
             for b in 0..self.n_mat {
                 if rmin[b].is_finite() {
                     let (mb, _) = mass_inertia(self.dimension, rho(b), rmin[b]);
-                    partners.push((ma * mb / (ma + mb), rmin[a] * rmin[b] / (rmin[a] + rmin[b]), b as u32));
+                    partners.push((
+                        ma * mb / (ma + mb),
+                        rmin[a] * rmin[b] / (rmin[a] + rmin[b]),
+                        b as u32,
+                    ));
                 }
             }
             for w in &self.walls {
@@ -444,7 +501,11 @@ impl Engine {
             }
             None => {
                 if !tc.is_finite() {
-                    return Err(Error::invalid("dt", "auto", "no particles: cannot choose a time step"));
+                    return Err(Error::invalid(
+                        "dt",
+                        "auto",
+                        "no particles: cannot choose a time step",
+                    ));
                 }
                 self.dt = DT_AUTO_FRACTION * tc;
             }
@@ -517,7 +578,13 @@ impl Engine {
         let nw = self.walls.len();
         let pool = self.pool.take().expect("thread pool");
         pool.install(|| {
-            self.nlist.rebuild(&self.domain, &mut self.particles, self.dimension, &mut self.wall_hist, nw);
+            self.nlist.rebuild(
+                &self.domain,
+                &mut self.particles,
+                self.dimension,
+                &mut self.wall_hist,
+                nw,
+            );
             if nw > 0 {
                 // keep the wall forces aligned with the new order (they are recomputed
                 // before use, but observables may read them)
@@ -579,7 +646,13 @@ impl Engine {
         }
         if self.nlist.needs_rebuild(&self.domain, &self.particles.pos) {
             let pool = self.pool.take();
-            self.nlist.rebuild(&self.domain, &mut self.particles, self.dimension, &mut self.wall_hist, self.walls.len());
+            self.nlist.rebuild(
+                &self.domain,
+                &mut self.particles,
+                self.dimension,
+                &mut self.wall_hist,
+                self.walls.len(),
+            );
             self.pool = pool;
         }
         self.compute_forces(true);
@@ -612,7 +685,11 @@ impl Engine {
             .min()
             .unwrap_or(usize::MAX);
         if bad != usize::MAX {
-            return Err(Error::NonFinite { step: self.step, id: p.id[bad], what: "position or velocity".into() });
+            return Err(Error::NonFinite {
+                step: self.step,
+                id: p.id[bad],
+                what: "position or velocity".into(),
+            });
         }
         Ok(())
     }
@@ -632,18 +709,21 @@ impl Engine {
         {
             let row_start = &nl.row_start;
             let jv = &nl.j;
-            let mut slices: Vec<(usize, &mut [PairData])> = Vec::new();
+            let mut slices: Vec<(usize, &mut [PairData], &mut [V3])> = Vec::new();
             let mut rest: &mut [PairData] = &mut nl.pairs;
+            let mut rest_h: &mut [V3] = &mut nl.hist;
             let mut first = 0usize;
             while first < n {
                 let last = (first + CHUNK).min(n);
                 let len = (row_start[last] - row_start[first]) as usize;
                 let (a, b) = rest.split_at_mut(len);
-                slices.push((first, a));
+                let (ha, hb) = rest_h.split_at_mut(len);
+                slices.push((first, a, ha));
                 rest = b;
+                rest_h = hb;
                 first = last;
             }
-            slices.into_par_iter().for_each(|(first, chunk)| {
+            slices.into_par_iter().for_each(|(first, chunk, hchunk)| {
                 let last = (first + CHUNK).min(n);
                 let base = row_start[first] as usize;
                 for i in first..last {
@@ -656,14 +736,14 @@ impl Engine {
                     for k in row_start[i] as usize..row_start[i + 1] as usize {
                         let j = jv[k] as usize;
                         let pd = &mut chunk[k - base];
+                        let ph = &mut hchunk[k - base];
                         let dx = d.delta(xi, p.pos[j]);
                         let r2 = norm2(dx);
                         let rj = p.radius[j];
                         let rs = ri + rj;
                         if r2 >= rs * rs {
-                            pd.hist = [0.0; 3];
-                            pd.force = [0.0; 3];
-                            pd.cross = [0.0; 3];
+                            *ph = [0.0; 3];
+                            *pd = PairData::default();
                             continue;
                         }
                         let r = r2.sqrt();
@@ -682,10 +762,10 @@ impl Engine {
                         };
                         let reff = ri * rj / rs;
                         let law = &table[mati * nm + p.material[j] as usize];
-                        let mut h = pd.hist;
+                        let mut h = *ph;
                         let cf = contact::evaluate(law, delta, nrm, vrel, meff, reff, &mut h, dt);
                         if update_history {
-                            pd.hist = h;
+                            *ph = h;
                         }
                         pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
                         pd.cross = cross(nrm, cf.ft);
@@ -700,8 +780,15 @@ impl Engine {
         let gb = self.gamma_b;
         let nl = &self.nlist;
         let p = &mut self.particles;
-        let (pos, vel, omega, radius, mass, inertia, material) =
-            (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass, &p.inertia, &p.material);
+        let (pos, vel, omega, radius, mass, inertia, material) = (
+            &p.pos,
+            &p.vel,
+            &p.omega,
+            &p.radius,
+            &p.mass,
+            &p.inertia,
+            &p.material,
+        );
         let wstride = nw.max(1);
         let mut dummy_h = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
         let mut dummy_f = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];

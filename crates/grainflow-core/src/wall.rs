@@ -24,9 +24,13 @@ impl From<&MotionConfig> for Motion {
         match m {
             MotionConfig::Fixed => Motion::Fixed,
             MotionConfig::Velocity { velocity } => Motion::Velocity(*velocity),
-            MotionConfig::Oscillation { amplitude, frequency } => {
-                Motion::Oscillation { amplitude: *amplitude, frequency: *frequency }
-            }
+            MotionConfig::Oscillation {
+                amplitude,
+                frequency,
+            } => Motion::Oscillation {
+                amplitude: *amplitude,
+                frequency: *frequency,
+            },
         }
     }
 }
@@ -78,7 +82,10 @@ impl PlaneWall {
                 self.point = add(self.point0, scale(v, t));
                 self.velocity = v;
             }
-            Motion::Oscillation { amplitude, frequency } => {
+            Motion::Oscillation {
+                amplitude,
+                frequency,
+            } => {
                 let w = 2.0 * std::f64::consts::PI * frequency;
                 self.point = add(self.point0, scale(amplitude, (w * t).sin()));
                 self.velocity = scale(amplitude, w * (w * t).cos());
@@ -91,9 +98,10 @@ impl PlaneWall {
         match self.motion {
             Motion::Fixed => 0.0,
             Motion::Velocity(v) => norm(v),
-            Motion::Oscillation { amplitude, frequency } => {
-                norm(amplitude) * 2.0 * std::f64::consts::PI * frequency
-            }
+            Motion::Oscillation {
+                amplitude,
+                frequency,
+            } => norm(amplitude) * 2.0 * std::f64::consts::PI * frequency,
         }
     }
 

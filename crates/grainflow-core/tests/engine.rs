@@ -7,7 +7,11 @@ use grainflow_core::{Engine, Error};
 fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig {
     EngineConfig {
         dimension: 3,
-        domain: DomainConfig { lo: [0.0; 3], hi, periodic },
+        domain: DomainConfig {
+            lo: [0.0; 3],
+            hi,
+            periodic,
+        },
         gravity: [0.0; 3],
         background_damping: 0.0,
         materials: vec![MaterialConfig {
@@ -18,7 +22,11 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
         }],
         contact: ContactConfig {
             normal,
-            stiffness: if normal == NormalKind::Linear { Some(1e3) } else { None },
+            stiffness: if normal == NormalKind::Linear {
+                Some(1e3)
+            } else {
+                None
+            },
             damping: None,
             restitution: Some(0.9),
             tangential: TangentialKind::LinearHistory,
@@ -36,7 +44,9 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
 }
 
 fn lcg(seed: &mut u64) -> f64 {
-    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64
 }
 
@@ -59,7 +69,8 @@ fn random_particles(n: usize, l: f64, r: f64, seed: u64) -> NewParticles {
         if ok {
             np.radius.push(rad);
             np.position.push(x);
-            np.velocity.push([lcg(&mut s) - 0.5, lcg(&mut s) - 0.5, lcg(&mut s) - 0.5]);
+            np.velocity
+                .push([lcg(&mut s) - 0.5, lcg(&mut s) - 0.5, lcg(&mut s) - 0.5]);
             np.angular_velocity.push([0.0; 3]);
             np.material.push(0);
             np.frozen.push(false);
@@ -145,7 +156,8 @@ fn dt_above_safe_fraction_is_refused_with_numbers() {
     let mut c = config(NormalKind::Linear, [true; 3], [0.02; 3]);
     c.dt = Some(1e-3);
     let mut e = Engine::new(c).unwrap();
-    e.add_particles(random_particles(10, 0.02, 4e-4, 3)).unwrap();
+    e.add_particles(random_particles(10, 0.02, 4e-4, 3))
+        .unwrap();
     let err = e.prepare().unwrap_err().to_string();
     assert!(err.starts_with("dt = 0.001: too large"), "{err}");
     assert!(err.contains("contact time"), "{err}");
@@ -155,7 +167,8 @@ fn dt_above_safe_fraction_is_refused_with_numbers() {
 fn checkpoint_restart_is_bit_for_bit() {
     let mk = || {
         let mut e = Engine::new(config(NormalKind::Hertz, [true; 3], [0.02; 3])).unwrap();
-        e.add_particles(random_particles(300, 0.02, 4e-4, 9)).unwrap();
+        e.add_particles(random_particles(300, 0.02, 4e-4, 9))
+            .unwrap();
         e
     };
     let mut a = mk();

@@ -1,8 +1,10 @@
 //! PyO3 binding of grainflow-core: module `grainflow._core`. It only converts and
 //! delegates; every error of the core becomes a Python exception here.
+// pyo3 0.22 macros expand to conversions that newer clippy flags.
+#![allow(clippy::useless_conversion)]
 use grainflow_core::sim::NewParticles;
 use grainflow_core::{Engine as CoreEngine, EngineConfig, Error};
-use numpy::{IntoPyArray, PyArrayMethods, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyFloatingPointError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
@@ -29,7 +31,9 @@ fn v3(a: &PyReadonlyArray2<f64>, key: &str, n: usize) -> PyResult<Vec<[f64; 3]>>
 fn vecs<'py>(py: Python<'py>, v: Vec<[f64; 3]>) -> Bound<'py, PyArray2<f64>> {
     let n = v.len();
     let flat: Vec<f64> = v.into_iter().flatten().collect();
-    flat.into_pyarray_bound(py).reshape([n, 3]).expect("reshape")
+    flat.into_pyarray_bound(py)
+        .reshape([n, 3])
+        .expect("reshape")
 }
 
 /// The soft-sphere engine (see grainflow-core). Arrays are returned ordered by id.
@@ -45,14 +49,18 @@ impl Engine {
     fn new(config_json: &str) -> PyResult<Self> {
         let cfg: EngineConfig = serde_json::from_str(config_json)
             .map_err(|e| PyValueError::new_err(format!("engine configuration: {e}")))?;
-        Ok(Engine { inner: CoreEngine::new(cfg).map_err(err)? })
+        Ok(Engine {
+            inner: CoreEngine::new(cfg).map_err(err)?,
+        })
     }
 
     /// Restore from checkpoint bytes.
     #[staticmethod]
     #[pyo3(signature = (data, threads = 0))]
     fn from_checkpoint(data: &[u8], threads: usize) -> PyResult<Self> {
-        Ok(Engine { inner: CoreEngine::from_checkpoint(data, threads).map_err(err)? })
+        Ok(Engine {
+            inner: CoreEngine::from_checkpoint(data, threads).map_err(err)?,
+        })
     }
 
     /// Full state as bytes.
@@ -163,16 +171,39 @@ impl Engine {
             "radius" => pick(&p.radius).into_pyarray_bound(py).into_any().unbind(),
             "mass" => pick(&p.mass).into_pyarray_bound(py).into_any().unbind(),
             "inertia" => pick(&p.inertia).into_pyarray_bound(py).into_any().unbind(),
-            "id" => o.iter().map(|&k| p.id[k]).collect::<Vec<_>>().into_pyarray_bound(py).into_any().unbind(),
-            "material" => {
-                o.iter().map(|&k| p.material[k]).collect::<Vec<_>>().into_pyarray_bound(py).into_any().unbind()
-            }
-            "frozen" => o.iter().map(|&k| p.frozen[k]).collect::<Vec<_>>().into_pyarray_bound(py).into_any().unbind(),
+            "id" => o
+                .iter()
+                .map(|&k| p.id[k])
+                .collect::<Vec<_>>()
+                .into_pyarray_bound(py)
+                .into_any()
+                .unbind(),
+            "material" => o
+                .iter()
+                .map(|&k| p.material[k])
+                .collect::<Vec<_>>()
+                .into_pyarray_bound(py)
+                .into_any()
+                .unbind(),
+            "frozen" => o
+                .iter()
+                .map(|&k| p.frozen[k])
+                .collect::<Vec<_>>()
+                .into_pyarray_bound(py)
+                .into_any()
+                .unbind(),
             "image" => {
                 let flat: Vec<i32> = o.iter().flat_map(|&k| p.image[k]).collect();
-                flat.into_pyarray_bound(py).reshape([o.len(), 3])?.into_any().unbind()
+                flat.into_pyarray_bound(py)
+                    .reshape([o.len(), 3])?
+                    .into_any()
+                    .unbind()
             }
-            _ => return Err(PyValueError::new_err(format!("array name = {name:?}: unknown"))),
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "array name = {name:?}: unknown"
+                )))
+            }
         })
     }
 
