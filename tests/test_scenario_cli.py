@@ -201,3 +201,36 @@ def test_lammps_data_round_trip_into_simulation(tmp_path):
     np.testing.assert_array_equal(sim.positions, d.position[np.argsort(d.ids)])
     m = 2500 * np.pi / 6 * d.diameter**3
     np.testing.assert_allclose(sim.array("mass"), m[np.argsort(d.ids)], rtol=1e-14)
+
+
+def test_lammps_dump_output(tmp_path):
+    from grainflow.io import read_dump
+
+    sc = tmp_path / "s.toml"
+    sc.write_text(
+        EXAMPLE.replace("vtk = false", "vtk = false\nlammps_dump = true").replace(
+            "duration = 0.01", "duration = 5e-5"
+        )
+    )
+    assert main(["run", str(sc), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    frames = read_dump(tmp_path / "o" / "particles.dump")
+    assert len(frames) == 6
+    assert frames[-1].position.shape == (2, 3)
+
+
+def test_particles_added_after_a_run_keep_dt_and_contact_history():
+    """Adding particles later must not reset the clock nor the tangential springs."""
+    sim = Simulation(3, (0, 0, 0), (0.02, 0.02, 0.02), (True, True, False), gravity=(0, 0, -9.81))
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.5)
+    sim.add_wall([0, 0, 0], [0, 0, 1], "m")
+    sim.add_lattice(5e-4, (0, 0, 0), (0.01, 0.01, 0.0011), spacing=9.9e-4)
+    sim.run(0.01)
+    dt, t = sim.dt, sim.time
+    hist_before = np.abs(sim.engine.contacts()["force_tangential"]).sum()
+    sim.add_particles(5e-4, [[0.015, 0.015, 0.01]])
+    sim.prepare()
+    assert sim.dt == dt and sim.time == t
+    assert np.abs(sim.engine.contacts()["force_tangential"]).sum() == pytest.approx(
+        hist_before, rel=1e-6
+    )

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from grainflow.io import H5MDWriter, VTKSeriesWriter
+from grainflow.io import H5MDWriter, VTKSeriesWriter, write_dump
 from grainflow.plot import plot_energy
 from grainflow.scenario import OutputSpec, Scenario, StopSpec
 from grainflow.simulation import Simulation
@@ -91,6 +91,9 @@ class _Writers:
             else None
         )
         self.vtk = VTKSeriesWriter(out / "vtk", append=append) if output.vtk else None
+        self.dump = out / "particles.dump" if output.lammps_dump else None
+        if self.dump is not None and not append and self.dump.exists():
+            self.dump.unlink()
         self.frames = 0
 
     def write(self) -> dict[str, Any]:
@@ -109,6 +112,21 @@ class _Writers:
             self.h5.write_observables(step, t, o)
             if self.output.contacts:
                 self.h5.write_contacts(step, t, sim.contacts())
+        if self.dump is not None:
+            lo, hi, per = sim.box
+            write_dump(
+                self.dump,
+                step,
+                sim.ids,
+                sim.array("material") + 1,
+                sim.positions,
+                sim.velocities,
+                sim.radii,
+                lo,
+                hi,
+                append=True,
+                periodic=per,
+            )
         if self.vtk is not None:
             self.vtk.write(
                 step,
@@ -146,8 +164,9 @@ def execute(
     append: bool = False,
 ) -> RunSummary:
     """Run ``sim`` until ``duration`` (absolute simulated time) writing into ``out``."""
+    sim.prepare()  # bad input fails here, before any file is written
+    out = out.resolve()
     out.mkdir(parents=True, exist_ok=True)
-    sim.prepare()
     writers = _Writers(sim, out, output, append)
     extra = {"out": str(out), "duration": duration, "output": asdict(output), "stop": asdict(stop)}
     start_step = sim.step

@@ -166,6 +166,8 @@ def _apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> None:
         parts = k.split(".")
         for p in parts[:-1]:
             node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ScenarioError(k, v, f"override cannot address inside {p!r} (not a table)")
         node[parts[-1]] = v
 
 
@@ -192,7 +194,7 @@ def parse_scenario(
     dt = top.raw("dt", "auto")
     if dt != "auto":
         dt = top.number("dt", positive=True)
-    seed = top.integer("seed", 1)
+    seed = top.integer("seed", 1, minimum=0)
     threads = top.integer("threads", 0, minimum=0)
     gamma_b = top.number("background_damping", 0.0, nonneg=True)
     max_ov = top.number("max_initial_overlap", 0.05, positive=True)

@@ -465,7 +465,10 @@ class Simulation:
         velocities and angular velocities. Returns the number added."""
         from grainflow.io.lammps import read_data
 
-        d = read_data(path)
+        try:
+            d = read_data(path)
+        except (OSError, ValueError) as e:
+            raise ScenarioError(f"{key}.path", str(path), str(e)) from None
         pos = d.position.copy()
         self.add_particles(
             0.5 * d.diameter,
@@ -511,8 +514,9 @@ class Simulation:
 
     def prepare(self) -> None:
         """Choose dt, build the neighbour list and compute the initial forces."""
+        engine = self.engine  # may raise ScenarioError itself
         try:
-            self.engine.prepare()
+            engine.prepare()
         except ValueError as e:
             raise _core_error(e) from None
 

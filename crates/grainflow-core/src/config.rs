@@ -164,7 +164,7 @@ pub struct EngineConfig {
     /// of the shortest contact time.
     #[serde(default)]
     pub dt: Option<f64>,
-    /// Verlet skin (m); `None` = 0.2 times the smallest diameter... see docs.
+    /// Verlet skin (m); `None` = 0.2 times the smallest radius.
     #[serde(default)]
     pub skin: Option<f64>,
     /// Largest initial overlap accepted, as a fraction of the smaller radius.

@@ -248,7 +248,9 @@ impl NeighborList {
         let old_start = std::mem::take(&mut self.row_start);
         let old_j = std::mem::take(&mut self.j);
         let old_hist = std::mem::take(&mut self.hist);
-        let have_old = old_start.len() == n + 1;
+        // slots of particles added since the last build are >= n_old: no history
+        let n_old = old_start.len().saturating_sub(1);
+        let have_old = n_old > 0;
         let pairs = vec![PairData::default(); total as usize];
         let mut hist = vec![[0.0; 3]; total as usize];
         if have_old && !old_hist.is_empty() {

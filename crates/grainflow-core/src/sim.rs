@@ -77,6 +77,14 @@ pub struct Engine {
     next_id: u64,
     #[serde(skip)]
     pool: Option<rayon::ThreadPool>,
+    /// Wall-clock seconds spent per phase since construction or restore (not part of
+    /// the state): [kick+drift, rebuild check, rebuild, pair forces, gather+walls, kick].
+    #[serde(skip)]
+    pub timers: [f64; 6],
+    /// Per particle: sum of the forces and of n x F_t over its own list row, written by
+    /// the pair pass and read by the gather pass of the same step (scratch, not state).
+    #[serde(skip)]
+    row_sum: Vec<(V3, V3)>,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -231,6 +239,8 @@ impl Engine {
             prepared: false,
             next_id: 0,
             pool: None,
+            timers: [0.0; 6],
+            row_sum: Vec::new(),
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -481,6 +491,15 @@ impl Engine {
         }
         let tc = self.estimate_contact_time();
         self.contact_time = tc;
+        if self.step > 0 && self.dt > 0.0 {
+            // particles added after a run: keep the time step (time = step * dt)
+        } else {
+            self.choose_dt(tc)?;
+        }
+        self.setup_lists()
+    }
+
+    fn choose_dt(&mut self, tc: f64) -> Result<()> {
         match self.config.dt {
             Some(dt) => {
                 if tc.is_finite() && dt > DT_MAX_FRACTION * tc {
@@ -510,6 +529,10 @@ impl Engine {
                 self.dt = DT_AUTO_FRACTION * tc;
             }
         }
+        Ok(())
+    }
+
+    fn setup_lists(&mut self) -> Result<()> {
         let p = &self.particles;
         let rmin = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
@@ -535,9 +558,14 @@ impl Engine {
         // initial overlaps
         let (worst, i, j) = self.max_overlap_fraction();
         if worst > self.config.max_initial_overlap {
+            let other = if j > u64::MAX - self.walls.len() as u64 {
+                format!("wall {}", u64::MAX - j)
+            } else {
+                format!("id {j}")
+            };
             return Err(Error::invalid(
                 "particles",
-                format!("overlap of ids {i} and {j} = {worst:.3} of the smaller radius"),
+                format!("overlap of id {i} and {other} = {worst:.3} of the smaller radius"),
                 format!(
                     "initial overlaps above max_initial_overlap = {} are refused",
                     self.config.max_initial_overlap
@@ -564,10 +592,10 @@ impl Engine {
                     worst = (f, p.id[i], p.id[j]);
                 }
             }
-            for w in &self.walls {
+            for (k, w) in self.walls.iter().enumerate() {
                 let f = (p.radius[i] - w.distance(p.pos[i])) / p.radius[i];
                 if f > worst.0 {
-                    worst = (f, p.id[i], u64::MAX);
+                    worst = (f, p.id[i], u64::MAX - k as u64);
                 }
             }
         }
@@ -609,6 +637,12 @@ impl Engine {
     }
 
     fn step_once(&mut self) -> Result<()> {
+        let mut clock = std::time::Instant::now();
+        let mut lap = |k: usize, timers: &mut [f64; 6]| {
+            let now = std::time::Instant::now();
+            timers[k] += (now - clock).as_secs_f64();
+            clock = now;
+        };
         let dt = self.dt;
         let half = 0.5 * dt;
         // first half kick and drift
@@ -638,14 +672,16 @@ impl Engine {
                     }
                 });
         }
+        lap(0, &mut self.timers);
         self.step += 1;
         self.time = self.step as f64 * dt;
         let t = self.time;
         for w in self.walls.iter_mut() {
             w.set_time(t);
         }
-        if self.nlist.needs_rebuild(&self.domain, &self.particles.pos) {
-            let pool = self.pool.take();
+        let rebuild = self.nlist.needs_rebuild(&self.domain, &self.particles.pos);
+        lap(1, &mut self.timers);
+        if rebuild {
             self.nlist.rebuild(
                 &self.domain,
                 &mut self.particles,
@@ -653,9 +689,12 @@ impl Engine {
                 &mut self.wall_hist,
                 self.walls.len(),
             );
-            self.pool = pool;
+            lap(2, &mut self.timers);
         }
-        self.compute_forces(true);
+        self.compute_pair_forces(true);
+        lap(3, &mut self.timers);
+        self.gather_forces(true);
+        lap(4, &mut self.timers);
         // second half kick and finiteness check
         let p = &mut self.particles;
         let bad = p
@@ -684,6 +723,7 @@ impl Engine {
             })
             .min()
             .unwrap_or(usize::MAX);
+        lap(5, &mut self.timers);
         if bad != usize::MAX {
             return Err(Error::NonFinite {
                 step: self.step,
@@ -698,6 +738,12 @@ impl Engine {
     ///
     /// `update_history`: false for the set-up evaluation (no history increment).
     pub fn compute_forces(&mut self, update_history: bool) {
+        self.compute_pair_forces(update_history);
+        self.gather_forces(update_history);
+    }
+
+    /// Pass 1: particle-particle forces of every listed pair, stored per pair.
+    fn compute_pair_forces(&mut self, update_history: bool) {
         let dt = if update_history { self.dt } else { 0.0 };
         let n = self.particles.len();
         let p = &self.particles;
@@ -709,6 +755,7 @@ impl Engine {
         {
             let row_start = &nl.row_start;
             let jv = &nl.j;
+            self.row_sum.resize(n, ([0.0; 3], [0.0; 3]));
             let mut slices: Vec<(usize, &mut [PairData], &mut [V3])> = Vec::new();
             let mut rest: &mut [PairData] = &mut nl.pairs;
             let mut rest_h: &mut [V3] = &mut nl.hist;
@@ -723,62 +770,104 @@ impl Engine {
                 rest_h = hb;
                 first = last;
             }
-            slices.into_par_iter().for_each(|(first, chunk, hchunk)| {
-                let last = (first + CHUNK).min(n);
-                let base = row_start[first] as usize;
-                for i in first..last {
-                    let xi = p.pos[i];
-                    let vi = p.vel[i];
-                    let wi = p.omega[i];
-                    let ri = p.radius[i];
-                    let mi = p.mass[i];
-                    let mati = p.material[i] as usize;
-                    for k in row_start[i] as usize..row_start[i + 1] as usize {
-                        let j = jv[k] as usize;
-                        let pd = &mut chunk[k - base];
-                        let ph = &mut hchunk[k - base];
-                        let dx = d.delta(xi, p.pos[j]);
-                        let r2 = norm2(dx);
-                        let rj = p.radius[j];
-                        let rs = ri + rj;
-                        if r2 >= rs * rs {
-                            *ph = [0.0; 3];
-                            *pd = PairData::default();
-                            continue;
+            let slices: Vec<_> = slices
+                .into_iter()
+                .zip(self.row_sum.chunks_mut(CHUNK))
+                .map(|((f, a, h), r)| (f, a, h, r))
+                .collect();
+            let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
+            let (inv_mass, mass, material) = (&p.inv_mass[..], &p.mass[..], &p.material[..]);
+            slices
+                .into_par_iter()
+                .for_each(|(first, chunk, hchunk, rsum)| {
+                    let last = (first + CHUNK).min(n);
+                    let base = row_start[first] as usize;
+                    for i in first..last {
+                        let mut fsum = [0.0; 3];
+                        let mut csum = [0.0; 3];
+                        let xi = pos[i];
+                        let vi = vel[i];
+                        let wi = omega[i];
+                        let ri = radius[i];
+                        let imi = inv_mass[i];
+                        let mi = mass[i];
+                        let laws =
+                            &table[material[i] as usize * nm..(material[i] as usize + 1) * nm];
+                        let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
+                        let rows = jv[s..e]
+                            .iter()
+                            .zip(chunk[s - base..e - base].iter_mut())
+                            .zip(hchunk[s - base..e - base].iter_mut());
+                        for ((&j, pd), ph) in rows {
+                            let j = j as usize;
+                            debug_assert!(j < n);
+                            // SAFETY: list entries are slots of existing particles (< n),
+                            // an invariant of NeighborList::rebuild.
+                            let (xj, rj) =
+                                unsafe { (*pos.get_unchecked(j), *radius.get_unchecked(j)) };
+                            let dx = d.delta(xi, xj);
+                            let r2 = norm2(dx);
+                            let rs = ri + rj;
+                            if r2 >= rs * rs {
+                                *ph = [0.0; 3];
+                                *pd = PairData::default();
+                                continue;
+                            }
+                            // SAFETY: as above.
+                            let (vj, wj, imj, mj, matj) = unsafe {
+                                (
+                                    *vel.get_unchecked(j),
+                                    *omega.get_unchecked(j),
+                                    *inv_mass.get_unchecked(j),
+                                    *mass.get_unchecked(j),
+                                    *material.get_unchecked(j) as usize,
+                                )
+                            };
+                            let r = r2.sqrt();
+                            let nrm = scale(dx, 1.0 / r);
+                            let delta = rs - r;
+                            // relative velocity of the contact points
+                            let wsum = add(scale(wi, ri), scale(wj, rj));
+                            let vrel = sub(sub(vi, vj), cross(wsum, nrm));
+                            // reduced mass; a frozen particle (1/m = 0) acts as infinite mass
+                            let isum = imi + imj;
+                            let meff = if isum > 0.0 {
+                                1.0 / isum
+                            } else {
+                                mi * mj / (mi + mj)
+                            };
+                            let reff = ri * rj / rs;
+                            let law = &laws[matj];
+                            let mut h = *ph;
+                            let cf =
+                                contact::evaluate(law, delta, nrm, vrel, meff, reff, &mut h, dt);
+                            if update_history {
+                                *ph = h;
+                            }
+                            pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
+                            pd.cross = cross(nrm, cf.ft);
+                            fsum = add(fsum, pd.force);
+                            csum = add(csum, pd.cross);
                         }
-                        let r = r2.sqrt();
-                        let nrm = scale(dx, 1.0 / r);
-                        let delta = rs - r;
-                        // relative velocity of the contact points
-                        let wsum = add(scale(wi, ri), scale(p.omega[j], rj));
-                        let vrel = sub(sub(vi, p.vel[j]), cross(wsum, nrm));
-                        let mj = p.mass[j];
-                        let meff = if p.frozen[i] {
-                            mj
-                        } else if p.frozen[j] {
-                            mi
-                        } else {
-                            mi * mj / (mi + mj)
-                        };
-                        let reff = ri * rj / rs;
-                        let law = &table[mati * nm + p.material[j] as usize];
-                        let mut h = *ph;
-                        let cf = contact::evaluate(law, delta, nrm, vrel, meff, reff, &mut h, dt);
-                        if update_history {
-                            *ph = h;
-                        }
-                        pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
-                        pd.cross = cross(nrm, cf.ft);
+                        rsum[i - first] = (fsum, csum);
                     }
-                }
-            });
+                });
         }
-        // pass 2: gather per particle, walls, body forces
+    }
+
+    /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
+    /// forces.
+    fn gather_forces(&mut self, update_history: bool) {
+        let dt = if update_history { self.dt } else { 0.0 };
+        let n = self.particles.len();
+        let table = &self.table;
+        let nm = self.n_mat;
         let nw = self.walls.len();
         let walls = &self.walls;
         let g = self.gravity;
         let gb = self.gamma_b;
         let nl = &self.nlist;
+        let row_sum = &self.row_sum;
         let p = &mut self.particles;
         let (pos, vel, omega, radius, mass, inertia, material) = (
             &p.pos,
@@ -807,15 +896,12 @@ impl Engine {
                 let o = c * CHUNK;
                 for k in 0..fo.len() {
                     let i = o + k;
-                    let mut f = [0.0; 3];
-                    let mut cs = [0.0; 3];
-                    for q in nl.row_start[i]..nl.row_start[i + 1] {
-                        let pd = &nl.pairs[q as usize];
-                        f = add(f, pd.force);
-                        cs = add(cs, pd.cross);
-                    }
-                    for q in nl.rev_start[i]..nl.rev_start[i + 1] {
-                        let pd = &nl.pairs[nl.rev_pair[q as usize] as usize];
+                    let (mut f, mut cs) = row_sum[i];
+                    let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
+                    for &q in &nl.rev_pair[rev] {
+                        debug_assert!((q as usize) < nl.pairs.len());
+                        // SAFETY: reverse entries index existing pairs (built in rebuild).
+                        let pd = unsafe { nl.pairs.get_unchecked(q as usize) };
                         f = sub(f, pd.force);
                         cs = add(cs, pd.cross);
                     }

@@ -32,7 +32,8 @@ pub struct ParticleSet {
     pub inv_inertia: Vec<f64>,
     /// Material index.
     pub material: Vec<u32>,
-    /// Frozen particles do not move (they still exert forces).
+    /// Frozen particles are not accelerated by forces (infinite mass): they keep their
+    /// given velocity, zero unless set, and still exert forces.
     pub frozen: Vec<bool>,
     /// Periodic image counters (unwrapped = pos + image * L).
     pub image: Vec<[i32; 3]>,

@@ -148,6 +148,24 @@ impl Engine {
     fn builds(&self) -> u64 {
         self.inner.nlist.builds
     }
+    /// Seconds spent per phase of the step loop since build or restore:
+    /// dict of kick_drift, rebuild_check, rebuild, pair_forces, gather_walls, kick.
+    fn timers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new_bound(py);
+        let names = [
+            "kick_drift",
+            "rebuild_check",
+            "rebuild",
+            "pair_forces",
+            "gather_walls",
+            "kick",
+        ];
+        for (n, t) in names.iter().zip(self.inner.timers.iter()) {
+            d.set_item(*n, *t)?;
+        }
+        Ok(d)
+    }
+
     /// Pairs in the Verlet list.
     #[getter]
     fn list_pairs(&self) -> usize {
@@ -243,7 +261,7 @@ impl Engine {
     }
 }
 
-/// Resolved contact-law parameters per material pair, as JSON (for docs and checks).
+/// Damped Hertz law in scaled units: (restitution, contact time) for damping alpha.
 #[pyfunction]
 fn hertz_restitution(alpha: f64) -> (f64, f64) {
     grainflow_core::contact::hertz_restitution(alpha)
