@@ -58,11 +58,17 @@ class Peer:
     style: str  # contact model, human-readable
     executable: str  # program name looked up on PATH
     input_file: str  # file name in the shared bench folder
+    same_law: bool = False  # same contact law as bench/settled80k.toml (KE cross-check)
 
 
 PEERS: dict[str, Peer] = {
     "lammps": Peer(
-        "lammps", "LAMMPS", "gran/hertz/history", "lmp", "lammps_hertz_history.in"
+        "lammps",
+        "LAMMPS",
+        "gran/hertz/history",
+        "lmp",
+        "lammps_hertz_history.in",
+        same_law=True,
     ),
     "lammps_granular": Peer(
         "lammps_granular",
@@ -86,8 +92,14 @@ _LOOP_RE = re.compile(
 )
 _NUMBER_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 # thermo column names as printed by LAMMPS / LIGGGHTS -> names used here
-_THERMO_NAMES = {"step": "step", "atoms": "atoms", "kineng": "ke", "ke": "ke", "cpu": "cpu",
-                 "c_erot": "erot"}
+_THERMO_NAMES = {
+    "step": "step",
+    "atoms": "atoms",
+    "kineng": "ke",
+    "ke": "ke",
+    "cpu": "cpu",
+    "c_erot": "erot",
+}
 
 
 # --------------------------------------------------------------------------- set-up
@@ -229,7 +241,7 @@ def parse_thermo(text: str) -> list[dict]:
             continue
         if len(toks) == len(header) and all(_NUMBER_RE.match(t) for t in toks):
             row = {}
-            for name, tok in zip(header, toks):
+            for name, tok in zip(header, toks, strict=True):
                 row[name] = int(tok) if name in ("step", "atoms") else float(tok)
             blocks[-1].append(row)
         elif toks and toks[0] in ("Loop", "ERROR", "ERROR:"):
@@ -253,14 +265,20 @@ def parse_version(text: str) -> str | None:
 # --------------------------------------------------------------------------- running
 
 
-def peer_command(peer: Peer | str, ranks: int, input_path: str | os.PathLike,
-                 log_path: str | os.PathLike | None = None) -> list[str] | None:
+def peer_command(
+    peer: Peer | str,
+    ranks: int,
+    input_path: str | os.PathLike,
+    log_path: str | os.PathLike | None = None,
+) -> list[str] | None:
     """argv for running ``peer`` on ``ranks`` MPI ranks; None (printed) if not installed."""
     peer = PEERS[peer] if isinstance(peer, str) else peer
     exe = find_executable(peer.executable)
     if exe is None:
-        print(f"[peers] {peer.code} skipped: executable '{peer.executable}' not on PATH "
-              f"(apt-get install -y {peer.code.lower()})")
+        print(
+            f"[peers] {peer.code} skipped: executable '{peer.executable}' not on PATH "
+            f"(apt-get install -y {peer.code.lower()})"
+        )
         return None
     argv = [exe, "-in", str(input_path)]
     if log_path is not None:
@@ -274,8 +292,13 @@ def peer_command(peer: Peer | str, ranks: int, input_path: str | os.PathLike,
     return argv
 
 
-def run_command(argv: list[str], cwd: str | os.PathLike, stdout_path: str | os.PathLike,
-                timeout_s: float | None = None, env: dict | None = None) -> dict:
+def run_command(
+    argv: list[str],
+    cwd: str | os.PathLike,
+    stdout_path: str | os.PathLike,
+    timeout_s: float | None = None,
+    env: dict | None = None,
+) -> dict:
     """Run ``argv`` in its own session with stdout+stderr to a file.
 
     Returns ``{returncode, wall_s, peak_rss_kb, timed_out}``; ``peak_rss_kb`` is
@@ -284,8 +307,15 @@ def run_command(argv: list[str], cwd: str | os.PathLike, stdout_path: str | os.P
     """
     t0 = time.perf_counter()
     with open(stdout_path, "wb") as out:
-        proc = subprocess.Popen(argv, cwd=cwd, stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+        proc = subprocess.Popen(
+            argv,
+            cwd=cwd,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            start_new_session=True,
+        )
     timed_out = False
     while True:
         pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
@@ -348,13 +378,16 @@ def run_peer(
     res = run_command(argv, cwd=work, stdout_path=out_path, timeout_s=timeout_s, env=env)
     text = out_path.read_text(errors="replace")
     if res["timed_out"]:
-        raise PeerError(f"{peer.code} {peer.style} np={ranks} timed out after "
-                        f"{timeout_s} s; see {out_path}")
+        raise PeerError(
+            f"{peer.code} {peer.style} np={ranks} timed out after {timeout_s} s; see {out_path}"
+        )
     loop = parse_loop_time(text)
     if res["returncode"] != 0 or loop is None:
         tail = "\n".join(text.splitlines()[-15:])
-        raise PeerError(f"{peer.code} {peer.style} np={ranks} failed "
-                        f"(exit {res['returncode']}); see {out_path}\n{tail}")
+        raise PeerError(
+            f"{peer.code} {peer.style} np={ranks} failed "
+            f"(exit {res['returncode']}); see {out_path}\n{tail}"
+        )
     if loop["procs"] != ranks:
         raise PeerError(f"{peer.code} ran on {loop['procs']} procs, asked for {ranks}")
     thermo = parse_thermo(text)
@@ -368,6 +401,7 @@ def run_peer(
         "atoms": loop["atoms"],
         "loop_time_s": loop["loop_time_s"],
         "particle_steps_per_s": loop["atoms"] * loop["steps"] / loop["loop_time_s"],
+        "same_law": peer.same_law,
         "kinetic_energy": ke,
         "thermo": thermo,
         "version": parse_version(text),
@@ -400,8 +434,10 @@ def main(argv: list[str] | None = None) -> int:
         if r is None:
             continue
         rows = ", ".join(f"{t['step']}: {t['ke']:.6e}" for t in r["thermo"])
-        print(f"{r['code']} {r['style']} np={r['ranks']}: {r['particle_steps_per_s']:.3e} "
-              f"particle-steps/s (loop {r['loop_time_s']:.2f} s); ke {rows}")
+        print(
+            f"{r['code']} {r['style']} np={r['ranks']}: {r['particle_steps_per_s']:.3e} "
+            f"particle-steps/s (loop {r['loop_time_s']:.2f} s); ke {rows}"
+        )
     return 0
 
 

@@ -110,8 +110,12 @@ def machine_info() -> dict:
     if info["executables"].get("mpirun"):
         info["mpirun_version"] = _first_line([info["executables"]["mpirun"], "--version"])
     try:
-        git = subprocess.run(["git", "-C", str(REPO_ROOT), "describe", "--always", "--dirty"],
-                             capture_output=True, text=True, timeout=30)
+        git = subprocess.run(
+            ["git", "-C", str(REPO_ROOT), "describe", "--always", "--dirty"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
         info["git"] = git.stdout.strip() if git.returncode == 0 else "no commit yet"
     except (OSError, subprocess.TimeoutExpired):
         info["git"] = None
@@ -144,13 +148,12 @@ def grainflow_worker(toml: str, threads: int, steps: int) -> int:
         out["loop_time_s"] = time.perf_counter() - t0
         obs = sim.observables()
         out["kinetic_energy"] = float(obs["kinetic_energy"])
-        for key in ("rotational_kinetic_energy", "kinetic_energy_rotational"):
-            if key in obs:
-                out["rotational_kinetic_energy"] = float(obs[key])
-        for key in ("particle_count", "n_particles", "particles", "atoms"):
-            if isinstance(obs.get(key), (int, float)):
-                out["atoms"] = int(obs[key])
-                break
+        if "rotational_energy" in obs:
+            out["rotational_kinetic_energy"] = float(obs["rotational_energy"])
+        try:
+            out["atoms"] = int(len(sim.positions))
+        except Exception:  # particle count then comes from the data file header
+            pass
     except Exception as exc:  # reported to the parent, which carries on with the peers
         out["error"] = f"{type(exc).__name__}: {exc}"
     out["peak_rss_kb_self"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -158,22 +161,31 @@ def grainflow_worker(toml: str, threads: int, steps: int) -> int:
     return 0 if "error" not in out else 3
 
 
-def run_grainflow(threads: int, steps: int, work_dir: Path, atoms: int,
-                  timeout_s: float | None) -> dict | None:
+def run_grainflow(
+    threads: int, steps: int, work_dir: Path, atoms: int, timeout_s: float | None
+) -> dict | None:
     """Run one grainflow configuration in a fresh subprocess; None (printed) on failure."""
-    argv = [sys.executable, str(Path(__file__).resolve()), "--grainflow-worker",
-            "--threads", str(threads), "--steps", str(steps), "--toml", str(TOML)]
+    argv = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--grainflow-worker",
+        "--threads",
+        str(threads),
+        "--steps",
+        str(steps),
+        "--toml",
+        str(TOML),
+    ]
     env = dict(os.environ)
     for var in ("RAYON_NUM_THREADS", "OMP_NUM_THREADS", "GRAINFLOW_THREADS"):
         env[var] = str(threads)
     out_path = work_dir / f"grainflow.t{threads}.s{steps}.out"
-    res = peers.run_command(argv, cwd=REPO_ROOT, stdout_path=out_path,
-                            timeout_s=timeout_s, env=env)
+    res = peers.run_command(argv, cwd=REPO_ROOT, stdout_path=out_path, timeout_s=timeout_s, env=env)
     text = out_path.read_text(errors="replace")
     data = None
     for line in text.splitlines():
         if line.startswith(RESULT_TAG):
-            data = json.loads(line[len(RESULT_TAG):])
+            data = json.loads(line[len(RESULT_TAG) :])
     if res["timed_out"]:
         print(f"[grainflow] threads={threads}: timed out after {timeout_s} s; see {out_path}")
         return None
@@ -221,33 +233,48 @@ def build_rows(results: list[dict]) -> list[dict]:
         ratio = None
         if r["code"] != "grainflow" and g is not None:
             ratio = g["particle_steps_per_s"] / r["particle_steps_per_s"]
-        ke_rel = None
-        if r["code"] != "grainflow" and g is not None and r.get("kinetic_energy"):
+        ke_rel = None  # only against a peer with the same contact law
+        same = r.get("same_law", getattr(peers.PEERS.get(r["key"]), "same_law", False))
+        if r["code"] != "grainflow" and g is not None and r.get("kinetic_energy") and same:
             ke_rel = g["kinetic_energy"] / r["kinetic_energy"] - 1.0
         rows.append({**r, "ratio": ratio, "ke_rel": ke_rel})
     return rows
 
 
 def format_table(rows: list[dict], markdown: bool = False) -> str:
-    head = ["code / style", "cores", "particle-steps/s", "loop time (s)",
-            "grainflow / peer", "final KE (J)", "grainflow KE / peer KE - 1",
-            "peak RSS (MiB)"]
+    head = [
+        "code / style",
+        "cores",
+        "particle-steps/s",
+        "loop time (s)",
+        "grainflow / peer",
+        "final KE (J)",
+        "grainflow KE / peer KE - 1",
+        "peak RSS (MiB)",
+    ]
     body = []
     for r in rows:
-        body.append([
-            _label(r), str(r["ranks"]), _fmt(r["particle_steps_per_s"], ".3e"),
-            _fmt(r["loop_time_s"], ".2f"),
-            _fmt(r["ratio"], ".2f") if r["code"] != "grainflow" else "—",
-            _fmt(r.get("kinetic_energy"), ".6e"),
-            _fmt(r["ke_rel"], "+.2%") if r["code"] != "grainflow" else "—",
-            _fmt(r["peak_rss_kb"] / 1024 if r.get("peak_rss_kb") else None, ".0f"),
-        ])
+        body.append(
+            [
+                _label(r),
+                str(r["ranks"]),
+                _fmt(r["particle_steps_per_s"], ".3e"),
+                _fmt(r["loop_time_s"], ".2f"),
+                _fmt(r["ratio"], ".2f") if r["code"] != "grainflow" else "—",
+                _fmt(r.get("kinetic_energy"), ".6e"),
+                _fmt(r["ke_rel"], "+.2e")
+                if r["ratio"] is None or r["ke_rel"] is not None
+                else "other law",
+                _fmt(r["peak_rss_kb"] / 1024 if r.get("peak_rss_kb") else None, ".0f"),
+            ]
+        )
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
         lines += ["| " + " | ".join(b) + " |" for b in body]
         return "\n".join(lines)
-    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
-              for i, h in enumerate(head)]
+    widths = [
+        max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)
+    ]
     fmt = "  ".join(f"{{:<{w}}}" if i == 0 else f"{{:>{w}}}" for i, w in enumerate(widths))
     lines = [fmt.format(*head), fmt.format(*("-" * w for w in widths))]
     lines += [fmt.format(*b) for b in body]
@@ -264,14 +291,14 @@ def format_thermo(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def results_section(info: dict, args, results: list[dict], notes: list[str],
-                    now: _dt.datetime | None = None) -> str:
+def results_section(
+    info: dict, args, results: list[dict], notes: list[str], now: _dt.datetime | None = None
+) -> str:
     now = now or _dt.datetime.now(_dt.UTC)
     rows = build_rows(results)
     versions = sorted({r["version"] for r in results if r.get("version")})
     # executable names only: no paths of the machine in the committed results
-    exes = ", ".join(f"`{k}` {'found' if v else 'missing'}"
-                     for k, v in info["executables"].items())
+    exes = ", ".join(f"`{k}` {'found' if v else 'missing'}" for k, v in info["executables"].items())
     mem = f", {info['mem_gib']:.0f} GiB RAM" if info.get("mem_gib") else ""
     out = [
         f"## {now:%Y-%m-%d %H:%M} UTC: {info['cpu_model']}, {info['cores']} cores",
@@ -285,14 +312,23 @@ def results_section(info: dict, args, results: list[dict], notes: list[str],
     ]
     out += [f"- note: {n}" for n in notes]
     out += ["", format_table(rows, markdown=True), ""]
-    spread = [f"- {_label(r)}, {r['ranks']} core(s): "
-              + ", ".join(f"{t:.2f}" for t in r["loop_times_s"])
-              for r in results if len(r.get("loop_times_s", [])) > 1]
+    spread = [
+        f"- {_label(r)}, {r['ranks']} core(s): " + ", ".join(f"{t:.2f}" for t in r["loop_times_s"])
+        for r in results
+        if len(r.get("loop_times_s", [])) > 1
+    ]
     if spread:
         out += ["Loop times of all repetitions (s):", "", *spread, ""]
     thermo = format_thermo(results)
     if thermo:
         out += ["Peer kinetic energy (translational, J) at each thermo step:", "", thermo, ""]
+    rot = [
+        f"- {_label(r)}, {r['ranks']} core(s): {r['rotational_kinetic_energy']:.7e}"
+        for r in results
+        if r.get("rotational_kinetic_energy") is not None
+    ]
+    if rot:
+        out += ["Rotational kinetic energy at the last step (J):", "", *rot, ""]
     return "\n".join(out) + "\n"
 
 
@@ -337,35 +373,65 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ncpu = os.cpu_count() or 1
     default_cores = "1" if ncpu == 1 else f"1,{ncpu}"
     ap = argparse.ArgumentParser(
-        description="grainflow vs LAMMPS/LIGGGHTS on the settled 80k-sphere bed.")
-    ap.add_argument("--steps", type=int, default=None,
-                    help=f"time steps per run (default {peers.DEFAULT_STEPS}; "
-                         f"{QUICK_STEPS} with --quick)")
-    ap.add_argument("--peers", default=",".join(peers.PEERS),
-                    help=f"comma-separated peers to run (default: {','.join(peers.PEERS)})")
-    ap.add_argument("--cores", type=_int_list, default=_int_list(default_cores),
-                    help=f"comma-separated core counts (default {default_cores}: 1 and "
-                         "os.cpu_count())")
+        description="grainflow vs LAMMPS/LIGGGHTS on the settled 80k-sphere bed."
+    )
+    ap.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help=f"time steps per run (default {peers.DEFAULT_STEPS}; {QUICK_STEPS} with --quick)",
+    )
+    ap.add_argument(
+        "--peers",
+        default=",".join(peers.PEERS),
+        help=f"comma-separated peers to run (default: {','.join(peers.PEERS)})",
+    )
+    ap.add_argument(
+        "--cores",
+        type=_int_list,
+        default=_int_list(default_cores),
+        help=f"comma-separated core counts (default {default_cores}: 1 and os.cpu_count())",
+    )
     ap.add_argument("--no-peers", action="store_true", help="run grainflow only")
     ap.add_argument("--no-grainflow", action="store_true", help="run the peers only")
-    ap.add_argument("--quick", action="store_true",
-                    help=f"smoke check: {QUICK_STEPS} steps, results not written "
-                         "(unless --write)")
-    ap.add_argument("--write", action="store_true",
-                    help="append to RESULTS.md even with --quick")
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke check: {QUICK_STEPS} steps, results not written (unless --write)",
+    )
+    ap.add_argument("--write", action="store_true", help="append to RESULTS.md even with --quick")
     ap.add_argument("--no-write", action="store_true", help="do not append to RESULTS.md")
-    ap.add_argument("--results", type=Path, default=RESULTS,
-                    help="results file to append to (default bench/RESULTS.md)")
+    ap.add_argument(
+        "--results",
+        type=Path,
+        default=RESULTS,
+        help="results file to append to (default bench/RESULTS.md)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="also dump raw results here")
-    ap.add_argument("--note", action="append", default=[],
-                    help="free-text note for the results section (repeatable)")
-    ap.add_argument("--erot", action="store_true",
-                    help="peers also print the rotational KE (compute erotate/sphere)")
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="repeat the whole sequence R times and keep the fastest run of "
-                         "each configuration (default 1)")
-    ap.add_argument("--timeout", type=float, default=peers.DEFAULT_TIMEOUT_S,
-                    help="seconds allowed per run (default %(default)s)")
+    ap.add_argument(
+        "--note",
+        action="append",
+        default=[],
+        help="free-text note for the results section (repeatable)",
+    )
+    ap.add_argument(
+        "--erot",
+        action="store_true",
+        help="peers also print the rotational KE (compute erotate/sphere)",
+    )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="repeat the whole sequence R times and keep the fastest run of "
+        "each configuration (default 1)",
+    )
+    ap.add_argument(
+        "--timeout",
+        type=float,
+        default=peers.DEFAULT_TIMEOUT_S,
+        help="seconds allowed per run (default %(default)s)",
+    )
     # child-process mode (internal)
     ap.add_argument("--grainflow-worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--threads", type=int, default=1, help=argparse.SUPPRESS)
@@ -377,8 +443,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ap.error("--steps must be >= 1")
     if args.repeat < 1:
         ap.error("--repeat must be >= 1")
-    args.peer_keys = [] if args.no_peers else [p.strip() for p in args.peers.split(",")
-                                               if p.strip()]
+    args.peer_keys = (
+        [] if args.no_peers else [p.strip() for p in args.peers.split(",") if p.strip()]
+    )
     bad = [p for p in args.peer_keys if p not in peers.PEERS]
     if bad:
         ap.error(f"unknown peer(s) {bad}; choose from {','.join(peers.PEERS)}")
@@ -393,8 +460,10 @@ def main(argv: list[str] | None = None) -> int:
     work = peers.prepare_workdir()  # settled80k.toml reads bench/_work/settled80k.data
     atoms = peers.read_data_box(work / peers.DATA_NAME).get("atoms", 80000)
     info = machine_info()
-    print(f"machine: {info['cpu_model']}, {info['cores']} cores; steps {args.steps}; "
-          f"cores {args.cores}; peers {args.peer_keys or 'none'}")
+    print(
+        f"machine: {info['cpu_model']}, {info['cores']} cores; steps {args.steps}; "
+        f"cores {args.cores}; peers {args.peer_keys or 'none'}"
+    )
 
     runs: list[dict] = []
     notes: list[str] = list(args.note)
@@ -407,34 +476,48 @@ def main(argv: list[str] | None = None) -> int:
             r = run_grainflow(n, args.steps, work, atoms, args.timeout)
             if r is not None and "error" not in r:
                 runs.append(r)
-                print(f"   {r['particle_steps_per_s']:.3e} particle-steps/s, "
-                      f"KE {r['kinetic_energy']:.6e} J")
+                print(
+                    f"   {r['particle_steps_per_s']:.3e} particle-steps/s, "
+                    f"KE {r['kinetic_energy']:.6e} J"
+                )
             else:
                 gf_reason = (r or {}).get("error", "timed out")
         for key in args.peer_keys:
             p = peers.PEERS[key]
             print(f"-- {p.code} {p.style}, {n} rank(s), {args.steps} steps ...", flush=True)
             try:
-                r = peers.run_peer(key, ranks=n, steps=args.steps, work_dir=work,
-                                   timeout_s=args.timeout, rotational_ke=args.erot,
-                                   prepare=False)
+                r = peers.run_peer(
+                    key,
+                    ranks=n,
+                    steps=args.steps,
+                    work_dir=work,
+                    timeout_s=args.timeout,
+                    rotational_ke=args.erot,
+                    prepare=False,
+                )
             except peers.PeerError as exc:
                 print(f"   failed: {exc}")
-                notes.append(f"{p.code} {p.style} on {n} rank(s) failed: "
-                             f"{str(exc).splitlines()[0]}")
+                notes.append(
+                    f"{p.code} {p.style} on {n} rank(s) failed: {str(exc).splitlines()[0]}"
+                )
                 continue
             if r is not None:
                 runs.append(r)
-                print(f"   {r['particle_steps_per_s']:.3e} particle-steps/s, "
-                      f"KE {r['kinetic_energy']:.6e} J")
+                print(
+                    f"   {r['particle_steps_per_s']:.3e} particle-steps/s, "
+                    f"KE {r['kinetic_energy']:.6e} J"
+                )
 
     results = best_of(runs)
     if args.repeat > 1:
-        notes.append(f"best of {args.repeat} repetitions (each: grainflow then the peers, "
-                     "every core count)")
+        notes.append(
+            f"best of {args.repeat} repetitions (each: grainflow then the peers, every core count)"
+        )
     if not any(r["code"] == "grainflow" for r in results):
-        notes.append("peers only, grainflow pending"
-                     + (f" ({gf_reason})" if gf_reason and not args.no_grainflow else ""))
+        notes.append(
+            "peers only, grainflow pending"
+            + (f" ({gf_reason})" if gf_reason and not args.no_grainflow else "")
+        )
     if args.quick:
         notes.append(f"quick smoke check ({args.steps} steps)")
 
@@ -445,8 +528,11 @@ def main(argv: list[str] | None = None) -> int:
         print("\nPeer kinetic energy (translational, J) at each thermo step:\n" + thermo)
 
     if args.json is not None:
-        args.json.write_text(json.dumps({"machine": info, "steps": args.steps,
-                                         "results": results, "notes": notes}, indent=1))
+        args.json.write_text(
+            json.dumps(
+                {"machine": info, "steps": args.steps, "results": results, "notes": notes}, indent=1
+            )
+        )
     write = not args.no_write and (args.write or not args.quick)
     if write and results:
         append_results(results_section(info, args, results, notes), args.results)

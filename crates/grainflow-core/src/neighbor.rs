@@ -33,6 +33,15 @@ pub struct NeighborList {
     /// Per pair tangential history: displacement of i relative to j in the tangent
     /// plane (m); zero when not touching.
     pub hist: Vec<V3>,
+    /// Per pair constants: effective radius R* = R_i R_j / (R_i + R_j) and reduced mass
+    /// m* = 1 / (1/m_i + 1/m_j) (a frozen particle counts as infinite mass).
+    pub reduced: Vec<[f64; 2]>,
+    /// Per pair periodic image code (see [`NeighborList::shifts`]); positions are wrapped
+    /// only at rebuilds, so the image of a pair is fixed between rebuilds.
+    pub shift: Vec<u8>,
+    /// Shift vectors by code: the displacement of a pair is x_i - x_j - shifts[code];
+    /// code 13 is no shift.
+    pub shifts: Vec<V3>,
     /// Reverse index starts, length N + 1: pairs where the particle is the j.
     pub rev_start: Vec<u32>,
     /// Pair indices of the reverse index.
@@ -144,22 +153,8 @@ impl Grid {
 }
 
 impl NeighborList {
-    /// Largest squared displacement since the last build (minimum image).
-    pub fn max_disp2(&self, domain: &Domain, pos: &[V3]) -> f64 {
-        pos.par_iter()
-            .zip(self.ref_pos.par_iter())
-            .map(|(a, b)| norm2(domain.delta(*a, *b)))
-            .reduce(|| 0.0, f64::max)
-    }
-
-    /// True when the list must be rebuilt.
-    pub fn needs_rebuild(&self, domain: &Domain, pos: &[V3]) -> bool {
-        if self.ref_pos.len() != pos.len() {
-            return true;
-        }
-        let h = 0.5 * self.skin;
-        self.max_disp2(domain, pos) > h * h
-    }
+    /// The code of no shift.
+    pub const NO_SHIFT: u8 = 13;
 
     /// Sort the particles by cell and rebuild the list, carrying history over.
     ///
@@ -174,6 +169,18 @@ impl NeighborList {
         stride: usize,
     ) {
         let n = p.len();
+        // wrap into the box (positions are only wrapped here, between rebuilds they may
+        // leave the box by up to half the skin)
+        p.pos
+            .par_iter_mut()
+            .zip(p.image.par_iter_mut())
+            .for_each(|(x, img)| domain.wrap(x, img));
+        self.shifts = (0..27)
+            .map(|c| {
+                let s = [c % 3, (c / 3) % 3, c / 9];
+                [0, 1, 2].map(|a| (s[a] as f64 - 1.0) * domain.len[a])
+            })
+            .collect();
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
         let cutoff = 2.0 * rmax + self.skin;
         let grid = Grid::new(domain, p, cutoff, dimension);
@@ -294,10 +301,59 @@ impl NeighborList {
                 }
             }
         }
+        let half = domain.len.map(|l| 0.5 * l);
+        let periodic = domain.periodic;
+        let shift: Vec<u8> = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
+                let jv = &jv;
+                let pos = &p.pos;
+                (s..e).map(move |k| {
+                    let j = jv[k] as usize;
+                    let mut code = 0usize;
+                    let mut w = 1usize;
+                    for a in 0..3 {
+                        let d = pos[i][a] - pos[j][a];
+                        let s = if periodic[a] && d > half[a] {
+                            2
+                        } else if periodic[a] && d < -half[a] {
+                            0
+                        } else {
+                            1
+                        };
+                        code += s * w;
+                        w *= 3;
+                    }
+                    code as u8
+                })
+            })
+            .collect();
+        let reduced: Vec<[f64; 2]> = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
+                let jv = &jv;
+                let p = &*p;
+                (s..e).map(move |k| {
+                    let j = jv[k] as usize;
+                    let (ri, rj) = (p.radius[i], p.radius[j]);
+                    let isum = p.inv_mass[i] + p.inv_mass[j];
+                    let meff = if isum > 0.0 {
+                        1.0 / isum
+                    } else {
+                        p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
+                    };
+                    [ri * rj / (ri + rj), meff]
+                })
+            })
+            .collect();
         self.row_start = row_start;
         self.j = jv;
         self.pairs = pairs;
         self.hist = hist;
+        self.reduced = reduced;
+        self.shift = shift;
         self.rev_start = rev_start;
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();

@@ -404,6 +404,19 @@ impl Engine {
         Ok(ids)
     }
 
+    /// Positions wrapped into the box and their image counters, per slot. (The state
+    /// wraps only at list rebuilds; between them a particle may sit up to half the skin
+    /// outside the box.)
+    pub fn wrapped_positions(&self) -> (Vec<V3>, Vec<[i32; 3]>) {
+        let p = &self.particles;
+        let mut x = p.pos.clone();
+        let mut img = p.image.clone();
+        for (a, b) in x.iter_mut().zip(img.iter_mut()) {
+            self.domain.wrap(a, b);
+        }
+        (x, img)
+    }
+
     /// Slot indices ordered by particle id (the order arrays are shown to users).
     pub fn order_by_id(&self) -> Vec<usize> {
         let mut o: Vec<usize> = (0..self.particles.len()).collect();
@@ -645,18 +658,20 @@ impl Engine {
         };
         let dt = self.dt;
         let half = 0.5 * dt;
-        // first half kick and drift
-        {
+        // first half kick and drift; the largest displacement since the last list
+        // build comes out of the same pass (max is exact in any order)
+        let disp2 = {
             let p = &mut self.particles;
-            let d = &self.domain;
+            let refp = &self.nlist.ref_pos;
+            let have_ref = refp.len() == p.pos.len();
             p.pos
                 .par_chunks_mut(CHUNK)
                 .zip(p.vel.par_chunks_mut(CHUNK))
                 .zip(p.omega.par_chunks_mut(CHUNK))
-                .zip(p.image.par_chunks_mut(CHUNK))
                 .enumerate()
-                .for_each(|(c, (((x, v), w), img))| {
+                .map(|(c, ((x, v), w))| {
                     let o = c * CHUNK;
+                    let mut m2: f64 = 0.0;
                     for k in 0..x.len() {
                         let i = o + k;
                         let im = p.inv_mass[i];
@@ -668,10 +683,14 @@ impl Engine {
                             w[k][a] += half * t[a] * ii;
                             x[k][a] += dt * v[k][a];
                         }
-                        d.wrap(&mut x[k], &mut img[k]);
+                        if have_ref {
+                            m2 = m2.max(norm2(sub(x[k], refp[i])));
+                        }
                     }
-                });
-        }
+                    m2
+                })
+                .reduce(|| 0.0, f64::max)
+        };
         lap(0, &mut self.timers);
         self.step += 1;
         self.time = self.step as f64 * dt;
@@ -679,7 +698,8 @@ impl Engine {
         for w in self.walls.iter_mut() {
             w.set_time(t);
         }
-        let rebuild = self.nlist.needs_rebuild(&self.domain, &self.particles.pos);
+        let h = 0.5 * self.nlist.skin;
+        let rebuild = self.nlist.ref_pos.len() != self.particles.len() || disp2 > h * h;
         lap(1, &mut self.timers);
         if rebuild {
             self.nlist.rebuild(
@@ -747,7 +767,6 @@ impl Engine {
         let dt = if update_history { self.dt } else { 0.0 };
         let n = self.particles.len();
         let p = &self.particles;
-        let d = &self.domain;
         let nl = &mut self.nlist;
         let table = &self.table;
         let nm = self.n_mat;
@@ -770,13 +789,16 @@ impl Engine {
                 rest_h = hb;
                 first = last;
             }
+            let reduced = &nl.reduced;
+            let shift = &nl.shift;
+            let shifts = &nl.shifts;
             let slices: Vec<_> = slices
                 .into_iter()
                 .zip(self.row_sum.chunks_mut(CHUNK))
                 .map(|((f, a, h), r)| (f, a, h, r))
                 .collect();
             let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
-            let (inv_mass, mass, material) = (&p.inv_mass[..], &p.mass[..], &p.material[..]);
+            let material = &p.material[..];
             slices
                 .into_par_iter()
                 .for_each(|(first, chunk, hchunk, rsum)| {
@@ -789,23 +811,26 @@ impl Engine {
                         let vi = vel[i];
                         let wi = omega[i];
                         let ri = radius[i];
-                        let imi = inv_mass[i];
-                        let mi = mass[i];
                         let laws =
                             &table[material[i] as usize * nm..(material[i] as usize + 1) * nm];
                         let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
                         let rows = jv[s..e]
                             .iter()
+                            .zip(&shift[s..e])
+                            .zip(&reduced[s..e])
                             .zip(chunk[s - base..e - base].iter_mut())
                             .zip(hchunk[s - base..e - base].iter_mut());
-                        for ((&j, pd), ph) in rows {
+                        for ((((&j, &sh), &[reff, meff]), pd), ph) in rows {
                             let j = j as usize;
                             debug_assert!(j < n);
                             // SAFETY: list entries are slots of existing particles (< n),
                             // an invariant of NeighborList::rebuild.
                             let (xj, rj) =
                                 unsafe { (*pos.get_unchecked(j), *radius.get_unchecked(j)) };
-                            let dx = d.delta(xi, xj);
+                            let mut dx = sub(xi, xj);
+                            if sh != NeighborList::NO_SHIFT {
+                                dx = sub(dx, shifts[sh as usize]);
+                            }
                             let r2 = norm2(dx);
                             let rs = ri + rj;
                             if r2 >= rs * rs {
@@ -814,12 +839,10 @@ impl Engine {
                                 continue;
                             }
                             // SAFETY: as above.
-                            let (vj, wj, imj, mj, matj) = unsafe {
+                            let (vj, wj, matj) = unsafe {
                                 (
                                     *vel.get_unchecked(j),
                                     *omega.get_unchecked(j),
-                                    *inv_mass.get_unchecked(j),
-                                    *mass.get_unchecked(j),
                                     *material.get_unchecked(j) as usize,
                                 )
                             };
@@ -829,14 +852,6 @@ impl Engine {
                             // relative velocity of the contact points
                             let wsum = add(scale(wi, ri), scale(wj, rj));
                             let vrel = sub(sub(vi, vj), cross(wsum, nrm));
-                            // reduced mass; a frozen particle (1/m = 0) acts as infinite mass
-                            let isum = imi + imj;
-                            let meff = if isum > 0.0 {
-                                1.0 / isum
-                            } else {
-                                mi * mj / (mi + mj)
-                            };
-                            let reff = ri * rj / rs;
                             let law = &laws[matj];
                             let mut h = *ph;
                             let cf =

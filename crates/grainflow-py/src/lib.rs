@@ -181,7 +181,9 @@ impl Engine {
         let pick3 = |v: &Vec<[f64; 3]>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
         let pick = |v: &Vec<f64>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
         Ok(match name {
-            "position" => vecs(py, pick3(&p.pos)).into_any().unbind(),
+            "position" => vecs(py, pick3(&self.inner.wrapped_positions().0))
+                .into_any()
+                .unbind(),
             "velocity" => vecs(py, pick3(&p.vel)).into_any().unbind(),
             "angular_velocity" => vecs(py, pick3(&p.omega)).into_any().unbind(),
             "force" => vecs(py, pick3(&p.force)).into_any().unbind(),
@@ -211,7 +213,8 @@ impl Engine {
                 .into_any()
                 .unbind(),
             "image" => {
-                let flat: Vec<i32> = o.iter().flat_map(|&k| p.image[k]).collect();
+                let img = self.inner.wrapped_positions().1;
+                let flat: Vec<i32> = o.iter().flat_map(|&k| img[k]).collect();
                 flat.into_pyarray_bound(py)
                     .reshape([o.len(), 3])?
                     .into_any()
