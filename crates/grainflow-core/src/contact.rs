@@ -251,6 +251,8 @@ pub struct ContactForce {
 /// Evaluate the law for one touching pair and update its tangential history.
 ///
 /// `hist` is the accumulated tangential displacement of i relative to j (m).
+/// Dispatches on the law kinds; the force loops call [`evaluate_k`] directly with the
+/// kinds fixed at compile time.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
@@ -263,10 +265,79 @@ pub fn evaluate(
     hist: &mut V3,
     dt: f64,
 ) -> ContactForce {
+    macro_rules! go {
+        ($nk:expr, $tk:expr) => {
+            evaluate_k::<{ $nk }, { $tk }>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
+        };
+    }
+    match (law.normal, law.tangential) {
+        (NormalKind::Linear, TangentialKind::None) => go!(NK_LINEAR, TK_NONE),
+        (NormalKind::Linear, TangentialKind::Kinetic) => go!(NK_LINEAR, TK_KINETIC),
+        (NormalKind::Linear, TangentialKind::LinearHistory) => go!(NK_LINEAR, TK_LINEAR),
+        (NormalKind::Linear, TangentialKind::Mindlin) => go!(NK_LINEAR, TK_MINDLIN),
+        (NormalKind::Hertz, TangentialKind::None) => go!(NK_HERTZ, TK_NONE),
+        (NormalKind::Hertz, TangentialKind::Kinetic) => go!(NK_HERTZ, TK_KINETIC),
+        (NormalKind::Hertz, TangentialKind::LinearHistory) => go!(NK_HERTZ, TK_LINEAR),
+        (NormalKind::Hertz, TangentialKind::Mindlin) => go!(NK_HERTZ, TK_MINDLIN),
+    }
+}
+
+/// Compile-time code of [`NormalKind::Linear`].
+pub const NK_LINEAR: u8 = 0;
+/// Compile-time code of [`NormalKind::Hertz`].
+pub const NK_HERTZ: u8 = 1;
+/// Compile-time code of [`TangentialKind::None`].
+pub const TK_NONE: u8 = 0;
+/// Compile-time code of [`TangentialKind::Kinetic`].
+pub const TK_KINETIC: u8 = 1;
+/// Compile-time code of [`TangentialKind::LinearHistory`].
+pub const TK_LINEAR: u8 = 2;
+/// Compile-time code of [`TangentialKind::Mindlin`].
+pub const TK_MINDLIN: u8 = 3;
+
+/// Codes of the law kinds, for [`evaluate_k`].
+pub fn kind_codes(law: &PairLaw) -> (u8, u8) {
+    let nk = match law.normal {
+        NormalKind::Linear => NK_LINEAR,
+        NormalKind::Hertz => NK_HERTZ,
+    };
+    let tk = match law.tangential {
+        TangentialKind::None => TK_NONE,
+        TangentialKind::Kinetic => TK_KINETIC,
+        TangentialKind::LinearHistory => TK_LINEAR,
+        TangentialKind::Mindlin => TK_MINDLIN,
+    };
+    (nk, tk)
+}
+
+/// [`evaluate`] with the law kinds as compile-time codes (`law` must be of those kinds).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_k<const NK: u8, const TK: u8>(
+    law: &PairLaw,
+    delta: f64,
+    n: V3,
+    vrel: V3,
+    m_eff: f64,
+    r_eff: f64,
+    hist: &mut V3,
+    dt: f64,
+) -> ContactForce {
     let vn = dot(vrel, n);
     let vt = sub(vrel, scale(n, vn));
     let sq = (r_eff * delta).sqrt();
-    let fn_mag = match law.normal {
+    let normal = if NK == NK_LINEAR {
+        NormalKind::Linear
+    } else {
+        NormalKind::Hertz
+    };
+    let tangential = match TK {
+        TK_NONE => TangentialKind::None,
+        TK_KINETIC => TangentialKind::Kinetic,
+        TK_LINEAR => TangentialKind::LinearHistory,
+        _ => TangentialKind::Mindlin,
+    };
+    let fn_mag = match normal {
         NormalKind::Linear => {
             let c = law.cn_abs + law.cn_rel * (m_eff * law.kn).sqrt();
             law.kn * delta - c * vn
@@ -280,7 +351,7 @@ pub fn evaluate(
             (ks * delta - c * vn).max(0.0)
         }
     };
-    let ft = match law.tangential {
+    let ft = match tangential {
         TangentialKind::None => [0.0; 3],
         TangentialKind::Kinetic => {
             let vt_mag = norm(vt);
@@ -292,7 +363,7 @@ pub fn evaluate(
             }
         }
         TangentialKind::LinearHistory | TangentialKind::Mindlin => {
-            let (kt, ct) = if law.tangential == TangentialKind::Mindlin {
+            let (kt, ct) = if tangential == TangentialKind::Mindlin {
                 (law.kt * sq, law.ct * m_eff * sq)
             } else {
                 (law.kt, law.ct)

@@ -799,74 +799,43 @@ impl Engine {
                 .collect();
             let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
             let material = &p.material[..];
+            let (nk, tk) = contact::kind_codes(&table[0]);
+            let ctx = PairCtx {
+                n,
+                dt,
+                update_history,
+                nm,
+                table,
+                pos,
+                vel,
+                omega,
+                radius,
+                material,
+                row_start,
+                jv,
+                shift,
+                shifts,
+                reduced,
+            };
+            macro_rules! pick {
+                ($nk:expr, $tk:expr) => {
+                    pair_chunk::<{ $nk }, { $tk }> as PairChunkFn
+                };
+            }
+            use contact::{NK_HERTZ, NK_LINEAR, TK_KINETIC, TK_LINEAR, TK_MINDLIN, TK_NONE};
+            let f: PairChunkFn = match (nk, tk) {
+                (NK_LINEAR, TK_NONE) => pick!(NK_LINEAR, TK_NONE),
+                (NK_LINEAR, TK_KINETIC) => pick!(NK_LINEAR, TK_KINETIC),
+                (NK_LINEAR, TK_LINEAR) => pick!(NK_LINEAR, TK_LINEAR),
+                (NK_LINEAR, _) => pick!(NK_LINEAR, TK_MINDLIN),
+                (_, TK_NONE) => pick!(NK_HERTZ, TK_NONE),
+                (_, TK_KINETIC) => pick!(NK_HERTZ, TK_KINETIC),
+                (_, TK_LINEAR) => pick!(NK_HERTZ, TK_LINEAR),
+                _ => pick!(NK_HERTZ, TK_MINDLIN),
+            };
             slices
                 .into_par_iter()
-                .for_each(|(first, chunk, hchunk, rsum)| {
-                    let last = (first + CHUNK).min(n);
-                    let base = row_start[first] as usize;
-                    for i in first..last {
-                        let mut fsum = [0.0; 3];
-                        let mut csum = [0.0; 3];
-                        let xi = pos[i];
-                        let vi = vel[i];
-                        let wi = omega[i];
-                        let ri = radius[i];
-                        let laws =
-                            &table[material[i] as usize * nm..(material[i] as usize + 1) * nm];
-                        let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
-                        let rows = jv[s..e]
-                            .iter()
-                            .zip(&shift[s..e])
-                            .zip(&reduced[s..e])
-                            .zip(chunk[s - base..e - base].iter_mut())
-                            .zip(hchunk[s - base..e - base].iter_mut());
-                        for ((((&j, &sh), &[reff, meff]), pd), ph) in rows {
-                            let j = j as usize;
-                            debug_assert!(j < n);
-                            // SAFETY: list entries are slots of existing particles (< n),
-                            // an invariant of NeighborList::rebuild.
-                            let (xj, rj) =
-                                unsafe { (*pos.get_unchecked(j), *radius.get_unchecked(j)) };
-                            let mut dx = sub(xi, xj);
-                            if sh != NeighborList::NO_SHIFT {
-                                dx = sub(dx, shifts[sh as usize]);
-                            }
-                            let r2 = norm2(dx);
-                            let rs = ri + rj;
-                            if r2 >= rs * rs {
-                                *ph = [0.0; 3];
-                                *pd = PairData::default();
-                                continue;
-                            }
-                            // SAFETY: as above.
-                            let (vj, wj, matj) = unsafe {
-                                (
-                                    *vel.get_unchecked(j),
-                                    *omega.get_unchecked(j),
-                                    *material.get_unchecked(j) as usize,
-                                )
-                            };
-                            let r = r2.sqrt();
-                            let nrm = scale(dx, 1.0 / r);
-                            let delta = rs - r;
-                            // relative velocity of the contact points
-                            let wsum = add(scale(wi, ri), scale(wj, rj));
-                            let vrel = sub(sub(vi, vj), cross(wsum, nrm));
-                            let law = &laws[matj];
-                            let mut h = *ph;
-                            let cf =
-                                contact::evaluate(law, delta, nrm, vrel, meff, reff, &mut h, dt);
-                            if update_history {
-                                *ph = h;
-                            }
-                            pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
-                            pd.cross = cross(nrm, cf.ft);
-                            fsum = add(fsum, pd.force);
-                            csum = add(csum, pd.cross);
-                        }
-                        rsum[i - first] = (fsum, csum);
-                    }
-                });
+                .for_each(|(first, chunk, hchunk, rsum)| f(&ctx, first, chunk, hchunk, rsum));
         }
     }
 
@@ -964,5 +933,115 @@ impl Engine {
             }
             wall.force = s;
         }
+    }
+}
+
+/// Read-only inputs of the pair pass.
+struct PairCtx<'a> {
+    n: usize,
+    dt: f64,
+    update_history: bool,
+    nm: usize,
+    table: &'a [PairLaw],
+    pos: &'a [V3],
+    vel: &'a [V3],
+    omega: &'a [V3],
+    radius: &'a [f64],
+    material: &'a [u32],
+    row_start: &'a [u32],
+    jv: &'a [u32],
+    shift: &'a [u8],
+    shifts: &'a [V3],
+    reduced: &'a [[f64; 2]],
+}
+
+type PairChunkFn = fn(&PairCtx<'_>, usize, &mut [PairData], &mut [V3], &mut [(V3, V3)]);
+
+/// The pair pass over the rows `first..first + CHUNK`, for one combination of law kinds
+/// fixed at compile time (no dispatch per pair).
+fn pair_chunk<const NK: u8, const TK: u8>(
+    ctx: &PairCtx<'_>,
+    first: usize,
+    chunk: &mut [PairData],
+    hchunk: &mut [V3],
+    rsum: &mut [(V3, V3)],
+) {
+    let PairCtx {
+        n,
+        dt,
+        update_history,
+        nm,
+        table,
+        pos,
+        vel,
+        omega,
+        radius,
+        material,
+        row_start,
+        jv,
+        shift,
+        shifts,
+        reduced,
+    } = *ctx;
+    let last = (first + CHUNK).min(n);
+    let base = row_start[first] as usize;
+    for i in first..last {
+        let mut fsum = [0.0; 3];
+        let mut csum = [0.0; 3];
+        let xi = pos[i];
+        let vi = vel[i];
+        let wi = omega[i];
+        let ri = radius[i];
+        let laws = &table[material[i] as usize * nm..(material[i] as usize + 1) * nm];
+        let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
+        let rows = jv[s..e]
+            .iter()
+            .zip(&shift[s..e])
+            .zip(&reduced[s..e])
+            .zip(chunk[s - base..e - base].iter_mut())
+            .zip(hchunk[s - base..e - base].iter_mut());
+        for ((((&j, &sh), &[reff, meff]), pd), ph) in rows {
+            let j = j as usize;
+            debug_assert!(j < n);
+            // SAFETY: list entries are slots of existing particles (< n),
+            // an invariant of NeighborList::rebuild.
+            let (xj, rj) = unsafe { (*pos.get_unchecked(j), *radius.get_unchecked(j)) };
+            let mut dx = sub(xi, xj);
+            if sh != NeighborList::NO_SHIFT {
+                dx = sub(dx, shifts[sh as usize]);
+            }
+            let r2 = norm2(dx);
+            let rs = ri + rj;
+            if r2 >= rs * rs {
+                *ph = [0.0; 3];
+                *pd = PairData::default();
+                continue;
+            }
+            // SAFETY: as above.
+            let (vj, wj, matj) = unsafe {
+                (
+                    *vel.get_unchecked(j),
+                    *omega.get_unchecked(j),
+                    *material.get_unchecked(j) as usize,
+                )
+            };
+            let r = r2.sqrt();
+            let nrm = scale(dx, 1.0 / r);
+            let delta = rs - r;
+            // relative velocity of the contact points
+            let wsum = add(scale(wi, ri), scale(wj, rj));
+            let vrel = sub(sub(vi, vj), cross(wsum, nrm));
+            let law = &laws[matj];
+            let mut h = *ph;
+            let cf = contact::evaluate_k::<NK, TK>(law, delta, nrm, vrel, meff, reff, &mut h, dt);
+            if update_history {
+                *ph = h;
+            }
+            pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
+            pd.cross = cross(nrm, cf.ft);
+            fsum = add(fsum, pd.force);
+            csum = add(csum, pd.cross);
+        }
+        rsum[i - first] = (fsum, csum);
     }
 }
