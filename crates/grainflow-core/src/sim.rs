@@ -417,6 +417,42 @@ impl Engine {
         (x, img)
     }
 
+    /// Bytes held by the engine's arrays (particles, neighbour list with contact
+    /// history, wall histories, scratch), by capacity.
+    pub fn memory_bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let p = &self.particles;
+        let nl = &self.nlist;
+        b(&p.id)
+            + b(&p.pos)
+            + b(&p.vel)
+            + b(&p.omega)
+            + b(&p.force)
+            + b(&p.torque)
+            + b(&p.radius)
+            + b(&p.mass)
+            + b(&p.inv_mass)
+            + b(&p.inertia)
+            + b(&p.inv_inertia)
+            + b(&p.material)
+            + b(&p.frozen)
+            + b(&p.image)
+            + b(&nl.row_start)
+            + b(&nl.j)
+            + b(&nl.pairs)
+            + b(&nl.hist)
+            + b(&nl.reduced)
+            + b(&nl.shift)
+            + b(&nl.rev_start)
+            + b(&nl.rev_pair)
+            + b(&nl.ref_pos)
+            + b(&self.wall_hist)
+            + b(&self.wall_force)
+            + b(&self.row_sum)
+    }
+
     /// Slot indices ordered by particle id (the order arrays are shown to users).
     pub fn order_by_id(&self) -> Vec<usize> {
         let mut o: Vec<usize> = (0..self.particles.len()).collect();
@@ -713,36 +749,9 @@ impl Engine {
         }
         self.compute_pair_forces(true);
         lap(3, &mut self.timers);
-        self.gather_forces(true);
+        let bad = self.gather_forces(true, Some(half));
         lap(4, &mut self.timers);
-        // second half kick and finiteness check
-        let p = &mut self.particles;
-        let bad = p
-            .vel
-            .par_chunks_mut(CHUNK)
-            .zip(p.omega.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, (v, w))| {
-                let o = c * CHUNK;
-                let mut bad = usize::MAX;
-                for k in 0..v.len() {
-                    let i = o + k;
-                    let im = p.inv_mass[i];
-                    let ii = p.inv_inertia[i];
-                    let f = p.force[i];
-                    let t = p.torque[i];
-                    for a in 0..3 {
-                        v[k][a] += half * f[a] * im;
-                        w[k][a] += half * t[a] * ii;
-                    }
-                    if bad == usize::MAX && !(finite(v[k]) && finite(w[k]) && finite(p.pos[i])) {
-                        bad = i;
-                    }
-                }
-                bad
-            })
-            .min()
-            .unwrap_or(usize::MAX);
+        let p = &self.particles;
         lap(5, &mut self.timers);
         if bad != usize::MAX {
             return Err(Error::NonFinite {
@@ -759,7 +768,7 @@ impl Engine {
     /// `update_history`: false for the set-up evaluation (no history increment).
     pub fn compute_forces(&mut self, update_history: bool) {
         self.compute_pair_forces(update_history);
-        self.gather_forces(update_history);
+        self.gather_forces(update_history, None);
     }
 
     /// Pass 1: particle-particle forces of every listed pair, stored per pair.
@@ -841,7 +850,10 @@ impl Engine {
 
     /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
     /// forces.
-    fn gather_forces(&mut self, update_history: bool) {
+    ///
+    /// With `kick = Some(dt/2)` the second half kick of velocity Verlet is applied in
+    /// the same pass; returns the first slot found non-finite (or `usize::MAX`).
+    fn gather_forces(&mut self, update_history: bool, kick: Option<f64>) -> usize {
         let dt = if update_history { self.dt } else { 0.0 };
         let n = self.particles.len();
         let table = &self.table;
@@ -853,15 +865,9 @@ impl Engine {
         let nl = &self.nlist;
         let row_sum = &self.row_sum;
         let p = &mut self.particles;
-        let (pos, vel, omega, radius, mass, inertia, material) = (
-            &p.pos,
-            &p.vel,
-            &p.omega,
-            &p.radius,
-            &p.mass,
-            &p.inertia,
-            &p.material,
-        );
+        let (pos, radius, mass, inertia, material) =
+            (&p.pos, &p.radius, &p.mass, &p.inertia, &p.material);
+        let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         let wstride = nw.max(1);
         let mut dummy_h = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
         let mut dummy_f = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
@@ -870,16 +876,21 @@ impl Engine {
         } else {
             (&mut self.wall_hist[..], &mut self.wall_force[..])
         };
-        p.force
+        let bad = p
+            .force
             .par_chunks_mut(CHUNK)
             .zip(p.torque.par_chunks_mut(CHUNK))
             .zip(wh.par_chunks_mut(CHUNK * wstride))
             .zip(wf.par_chunks_mut(CHUNK * wstride))
+            .zip(p.vel.par_chunks_mut(CHUNK))
+            .zip(p.omega.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, (((fo, to), whc), wfc))| {
+            .map(|(c, (((((fo, to), whc), wfc), vc), wc))| {
                 let o = c * CHUNK;
+                let mut bad = usize::MAX;
                 for k in 0..fo.len() {
                     let i = o + k;
+                    let (vi, wi) = (vc[k], wc[k]);
                     let (mut f, mut cs) = row_sum[i];
                     let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
                     for &q in &nl.rev_pair[rev] {
@@ -902,7 +913,7 @@ impl Engine {
                             continue;
                         }
                         let nrm = wall.normal;
-                        let vrel = sub(sub(vel[i], wall.velocity), cross(scale(omega[i], ri), nrm));
+                        let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
                         let law = &table[material[i] as usize * nm + wall.material as usize];
                         let mut h = whc[slot];
                         let cf = contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt);
@@ -918,13 +929,27 @@ impl Engine {
                     let m = mass[i];
                     f = add(f, scale(g, m));
                     if gb > 0.0 {
-                        f = sub(f, scale(vel[i], gb * m));
-                        t = sub(t, scale(omega[i], gb * inertia[i]));
+                        f = sub(f, scale(vi, gb * m));
+                        t = sub(t, scale(wi, gb * inertia[i]));
                     }
                     fo[k] = f;
                     to[k] = t;
+                    if let Some(half) = kick {
+                        let (im, ii) = (inv_mass[i], inv_inertia[i]);
+                        for a in 0..3 {
+                            vc[k][a] += half * f[a] * im;
+                            wc[k][a] += half * t[a] * ii;
+                        }
+                        if bad == usize::MAX && !(finite(vc[k]) && finite(wc[k]) && finite(pos[i]))
+                        {
+                            bad = i;
+                        }
+                    }
                 }
-            });
+                bad
+            })
+            .min()
+            .unwrap_or(usize::MAX);
         // force on each wall: fixed-order sum
         for (w, wall) in self.walls.iter_mut().enumerate() {
             let mut s = [0.0; 3];
@@ -933,6 +958,7 @@ impl Engine {
             }
             wall.force = s;
         }
+        bad
     }
 }
 

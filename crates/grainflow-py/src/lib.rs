@@ -166,6 +166,12 @@ impl Engine {
         Ok(d)
     }
 
+    /// Bytes held by the engine's arrays (particles, list, contact history, scratch).
+    #[getter]
+    fn memory_bytes(&self) -> usize {
+        self.inner.memory_bytes()
+    }
+
     /// Pairs in the Verlet list.
     #[getter]
     fn list_pairs(&self) -> usize {
