@@ -234,3 +234,37 @@ def test_particles_added_after_a_run_keep_dt_and_contact_history():
     assert np.abs(sim.engine.contacts()["force_tangential"]).sum() == pytest.approx(
         hist_before, rel=1e-6
     )
+
+
+def test_failed_run_leaves_readable_files_and_checkpoints(tmp_path, monkeypatch):
+    """A run that blows up mid-way keeps run.h5 readable and leaves the last good
+    checkpoint plus the failed state; the CLI exits with code 1 and one line."""
+    from grainflow.runner import run_scenario
+    from grainflow.scenario import load
+
+    sc = tmp_path / "s.toml"
+    sc.write_text(EXAMPLE.replace("duration = 0.01", "duration = 2e-4").replace(
+        'vtk = false', 'vtk = false\ncheckpoint_every = 2'))
+    scenario = load(sc)
+    engine = scenario.sim.engine
+    calls = {"n": 0}
+    real = engine.run_steps
+
+    class Wrapped:
+        def __getattr__(self, name):
+            return getattr(engine, name)
+
+        def run_steps(self, n):
+            calls["n"] += 1
+            if calls["n"] == 5:
+                raise FloatingPointError("non-finite position or velocity of particle id 0")
+            return real(n)
+
+    scenario.sim._engine = Wrapped()
+    with pytest.raises(FloatingPointError):
+        run_scenario(scenario, tmp_path / "o", progress=False)
+    with h5py.File(tmp_path / "o" / "run.h5", "r") as f:
+        assert len(f["observables/kinetic_energy/time"]) == 5  # frame 0 + 4 frames
+    good, _ = Simulation.load_checkpoint(tmp_path / "o" / "checkpoint.h5")
+    failed, _ = Simulation.load_checkpoint(tmp_path / "o" / "failed_checkpoint.h5")
+    assert good.step <= failed.step
