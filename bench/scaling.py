@@ -29,11 +29,26 @@ def bed(n: int, threads: int) -> Simulation:
     layers = 10
     side = max(int(round(np.sqrt(n / layers))), 3)
     L = side * a
-    sim = Simulation(3, (0, 0, 0), (L, L, layers * a + 0.01), (True, True, False),
-                     gravity=(0, 0, -9.81), dt=2.5e-6, skin=2e-4, threads=threads)
+    sim = Simulation(
+        3,
+        (0, 0, 0),
+        (L, L, layers * a + 0.01),
+        (True, True, False),
+        gravity=(0, 0, -9.81),
+        dt=2.5e-6,
+        skin=2e-4,
+        threads=threads,
+    )
     sim.add_material("bead", 2500.0, 1e8, 0.3)
-    sim.set_contact("hertz", stiffness=7.3e7, damping=2e5, tangential="mindlin",
-                    tangential_stiffness=2.1e7, tangential_damping=1e5, friction=0.5)
+    sim.set_contact(
+        "hertz",
+        stiffness=7.3e7,
+        damping=2e5,
+        tangential="mindlin",
+        tangential_stiffness=2.1e7,
+        tangential_damping=1e5,
+        friction=0.5,
+    )
     sim.add_wall([0, 0, 0], [0, 0, 1], "bead")
     g = (np.indices((side, side, layers)).reshape(3, -1).T + 0.5) * a
     sim.add_particles(0.5 * d, g)
@@ -57,26 +72,38 @@ def main() -> None:
         t = time.perf_counter() - t0
         o = sim.observables()
         with tempfile.TemporaryDirectory() as tmp:
-            w = H5MDWriter(Path(tmp) / "f.h5", dimension=3, box_lo=sim.box[0],
-                           box_hi=sim.box[1], periodic=sim.box[2])
-            arrays = {k: sim.array(k) for k in ("position", "velocity", "angular_velocity",
-                                                "radius", "id")}
+            w = H5MDWriter(
+                Path(tmp) / "f.h5",
+                dimension=3,
+                box_lo=sim.box[0],
+                box_hi=sim.box[1],
+                periodic=sim.box[2],
+            )
+            arrays = {
+                k: sim.array(k)
+                for k in ("position", "velocity", "angular_velocity", "radius", "id")
+            }
             t1 = time.perf_counter()
             w.write_frame(sim.step, sim.time, arrays)
             t_h5 = time.perf_counter() - t1
             w.close()
-        rows.append({
-            "n": sim.n,
-            "ps": sim.n * args.steps / t,
-            "ns_per_ps": t / (sim.n * args.steps) * 1e9,
-            "bytes_per_particle": sim.engine.memory_bytes / sim.n,
-            "contacts_per_particle": 2 * o["contact_count"] / sim.n,
-            "h5_frame_s": t_h5,
-        })
+        rows.append(
+            {
+                "n": sim.n,
+                "ps": sim.n * args.steps / t,
+                "ns_per_ps": t / (sim.n * args.steps) * 1e9,
+                "bytes_per_particle": sim.engine.memory_bytes / sim.n,
+                "contacts_per_particle": 2 * o["contact_count"] / sim.n,
+                "h5_frame_s": t_h5,
+            }
+        )
         r = rows[-1]
-        print(f"N={r['n']:>8d}  {r['ps']:.3e} particle-steps/s  {r['ns_per_ps']:.1f} ns  "
-              f"{r['bytes_per_particle']:.0f} B/particle  C={r['contacts_per_particle']:.2f}  "
-              f"H5MD frame {r['h5_frame_s']:.3f} s", flush=True)
+        print(
+            f"N={r['n']:>8d}  {r['ps']:.3e} particle-steps/s  {r['ns_per_ps']:.1f} ns  "
+            f"{r['bytes_per_particle']:.0f} B/particle  C={r['contacts_per_particle']:.2f}  "
+            f"H5MD frame {r['h5_frame_s']:.3f} s",
+            flush=True,
+        )
     costs = np.array([r["ns_per_ps"] for r in rows])
     print(f"cost spread (max/min - 1): {costs.max() / costs.min() - 1:.1%}")
     import matplotlib
@@ -85,8 +112,12 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    ax.semilogx([r["n"] for r in rows], [r["ps"] for r in rows], "o-",
-                label=f"grainflow, {args.threads} thread(s)")
+    ax.semilogx(
+        [r["n"] for r in rows],
+        [r["ps"] for r in rows],
+        "o-",
+        label=f"grainflow, {args.threads} thread(s)",
+    )
     ax.set_xlabel("particles")
     ax.set_ylabel("particle-steps per second")
     ax.set_ylim(bottom=0)

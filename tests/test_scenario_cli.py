@@ -243,8 +243,11 @@ def test_failed_run_leaves_readable_files_and_checkpoints(tmp_path, monkeypatch)
     from grainflow.scenario import load
 
     sc = tmp_path / "s.toml"
-    sc.write_text(EXAMPLE.replace("duration = 0.01", "duration = 2e-4").replace(
-        'vtk = false', 'vtk = false\ncheckpoint_every = 2'))
+    sc.write_text(
+        EXAMPLE.replace("duration = 0.01", "duration = 2e-4").replace(
+            "vtk = false", "vtk = false\ncheckpoint_every = 2"
+        )
+    )
     scenario = load(sc)
     engine = scenario.sim.engine
     calls = {"n": 0}

@@ -15,8 +15,14 @@ MASS = RHO * 4 / 3 * math.pi * R**3
 
 
 def one_sphere(gravity=(0, 0, 0), damping=0.0, e=0.5, motion=None, z=R, v=(0, 0, 0)):
-    sim = Simulation(3, (0, 0, -0.01), (0.01, 0.01, 0.02), (True, True, False), gravity=gravity,
-                     background_damping=damping)
+    sim = Simulation(
+        3,
+        (0, 0, -0.01),
+        (0.01, 0.01, 0.02),
+        (True, True, False),
+        gravity=gravity,
+        background_damping=damping,
+    )
     sim.add_material("m", RHO, 1e7, 0.3)
     sim.set_contact("hertz", restitution=e, tangential="mindlin", friction=0.5)
     sim.add_wall([0, 0, 0], [0, 0, 1], "m", motion)
@@ -56,8 +62,11 @@ def test_oscillating_wall_position_and_velocity_follow_the_law():
     resting on a floor that oscillates slowly (a g << g) follows the floor,
     z(t) - z(0) = A sin(2 pi f t) to within the change of the static overlap."""
     a, f = 1e-4, 5.0
-    sim = one_sphere(gravity=(0, 0, -9.81), z=R - 1e-7,
-                     motion={"kind": "oscillation", "amplitude": [0, 0, a], "frequency": f})
+    sim = one_sphere(
+        gravity=(0, 0, -9.81),
+        z=R - 1e-7,
+        motion={"kind": "oscillation", "amplitude": [0, 0, a], "frequency": f},
+    )
     sim.run(0.02)
     z0 = sim.positions[0, 2] - a * math.sin(2 * math.pi * f * sim.time)
     zs = []
