@@ -271,3 +271,16 @@ def test_failed_run_leaves_readable_files_and_checkpoints(tmp_path, monkeypatch)
     good, _ = Simulation.load_checkpoint(tmp_path / "o" / "checkpoint.h5")
     failed, _ = Simulation.load_checkpoint(tmp_path / "o" / "failed_checkpoint.h5")
     assert good.step <= failed.step
+
+
+def test_state_written_as_lammps_data_reads_back_exactly(tmp_path):
+    sim = Simulation(3, (0, 0, 0), (0.01, 0.01, 0.01), (True, True, False), seed=3)
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.add_random(50, (2e-4, 4e-4), velocity=[0.01, 0.0, 0.0])
+    sim.run_steps(50)
+    sim.write_lammps_data(tmp_path / "state.data")
+    back = Simulation(3, (0, 0, 0), (0.01, 0.01, 0.01), (True, True, False))
+    back.add_material("m", 2500.0, 1e7, 0.3)
+    back.add_lammps_data(tmp_path / "state.data")
+    for k in ("id", "position", "velocity", "angular_velocity", "radius", "mass"):
+        np.testing.assert_array_equal(sim.array(k), back.array(k), err_msg=k)

@@ -481,6 +481,23 @@ class Simulation:
         )
         return len(d.ids)
 
+    def write_lammps_data(self, path: str | Path) -> None:
+        """Write the current state as a LAMMPS data file (atom_style sphere, SI units):
+        ids, material index + 1 as the atom type, diameters, densities, unwrapped image
+        flags, velocities and angular velocities. LAMMPS and LIGGGHTS read it with
+        ``read_data``; :meth:`add_lammps_data` reads it back."""
+        from grainflow.io.lammps import write_data
+
+        r = self.radii
+        mat = self.array("material")
+        dens = np.array([self.materials[m]["density"] for m in mat])
+        lo, hi, _ = self.box
+        write_data(path, ids=self.ids, types=mat.astype(np.int64) + 1, diameter=2 * r,
+                   density=dens, position=self.positions, box_lo=lo, box_hi=hi,
+                   image=self.array("image"), velocity=self.velocities,
+                   angular_velocity=self.angular_velocities,
+                   title="grainflow state")
+
     # ------------------------------------------------------------------ engine
     def engine_config(self) -> dict[str, Any]:
         """The configuration sent to the Rust engine (JSON-able)."""

@@ -32,7 +32,7 @@ pub struct NewParticles {
     pub material: Vec<u32>,
     /// Frozen flags.
     pub frozen: Vec<bool>,
-    /// Optional explicit ids (else consecutive from the next free id).
+    /// Optional explicit ids (else consecutive from the next free id, starting at 1).
     pub id: Option<Vec<u64>>,
 }
 
@@ -237,7 +237,7 @@ impl Engine {
             wall_hist: Vec::new(),
             wall_force: Vec::new(),
             prepared: false,
-            next_id: 0,
+            next_id: 1, // ids start at 1, as in LAMMPS data files
             pool: None,
             timers: [0.0; 6],
             row_sum: Vec::new(),
