@@ -264,8 +264,8 @@ def parse_scenario(
             "contact.damping", damping, "give either damping or restitution, not both"
         )
     stiffness = c.number("stiffness", None, positive=True)
-    if normal == "linear" and stiffness is None:
-        raise ScenarioError("contact.stiffness", None, "the linear law needs a stiffness (N/m)")
+    if normal in ("linear", "hysteretic") and stiffness is None:
+        raise ScenarioError("contact.stiffness", None, f"the {normal} law needs a stiffness (N/m)")
     pairs = []
     for p in c.tables("pairs"):
         mats = p.raw("materials")
@@ -291,8 +291,14 @@ def parse_scenario(
         restitution=restitution,
         tangential_stiffness=c.number("tangential_stiffness", None, positive=True),
         tangential_damping=c.number("tangential_damping", None, nonneg=True),
+        dissipation_constant=c.number("dissipation_constant", None, nonneg=True),
+        unloading_stiffness=c.number("unloading_stiffness", None, positive=True),
+        adhesive_stiffness=c.number("adhesive_stiffness", None, nonneg=True),
+        surface_energy=c.number("surface_energy", None, nonneg=True),
+        cohesion_force=c.number("cohesion_force", None, nonneg=True),
         pairs=pairs,
     )
+    cohesion_k = c.number("cohesion_weight_ratio", None, nonneg=True)
     c.finish()
 
     for w in top.tables("walls"):
@@ -373,6 +379,16 @@ def parse_scenario(
                 raise ScenarioError(p.key("path"), path, f"file not found (looked at {full})")
             p.finish()
             sim.add_lammps_data(full, material=mat, key=key)
+
+    if cohesion_k is not None:
+        if sim.contact.get("cohesion_force") is not None:
+            raise ScenarioError(
+                "contact.cohesion_weight_ratio",
+                cohesion_k,
+                "give cohesion_force or cohesion_weight_ratio, not both",
+            )
+        # seed 003: cohesion as K times the weight of the mean particle
+        sim.contact["cohesion_force"] = cohesion_k * sim.particle_weight("mean")
 
     o = top.table("output", {})
     out = OutputSpec(

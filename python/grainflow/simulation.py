@@ -22,7 +22,7 @@ import numpy as np
 from grainflow import _core
 from grainflow.errors import ScenarioError
 
-NORMAL_LAWS = ("linear", "hertz")
+NORMAL_LAWS = ("linear", "hertz", "kuwabara_kono", "hysteretic", "dmt")
 TANGENTIAL_LAWS = ("none", "kinetic", "linear_history", "mindlin")
 
 
@@ -145,6 +145,19 @@ class Simulation:
                 what, "...", "cannot change once the engine is built (after the first run)"
             )
 
+    def particle_weight(self, which: str = "mean") -> float:
+        """Weight m |g| (N) of the mean-mass particle added so far (``which="mean"``) or of
+        the lightest one (``"min"``); seed 003 sets cohesion as K times this weight."""
+        pos, r = self._pending_positions()
+        if len(r) == 0:
+            raise ScenarioError("cohesion", which, "add the particles before asking their weight")
+        rho = self.materials[0]["density"] if len(self.materials) == 1 else None
+        if rho is None:
+            raise ScenarioError("cohesion", which, "ambiguous with several materials: give N")
+        vol = np.pi * r**2 if self.dimension == 2 else 4.0 / 3.0 * np.pi * r**3
+        m = rho * (vol.mean() if which == "mean" else vol.min())
+        return float(m * np.linalg.norm(self._gravity))
+
     def add_material(
         self, name: str, density: float, youngs_modulus: float, poisson_ratio: float
     ) -> int:
@@ -171,12 +184,22 @@ class Simulation:
         restitution: float | None = None,
         tangential_stiffness: float | None = None,
         tangential_damping: float | None = None,
+        dissipation_constant: float | None = None,
+        unloading_stiffness: float | None = None,
+        adhesive_stiffness: float | None = None,
+        surface_energy: float | None = None,
+        cohesion_force: float | None = None,
         pairs: list[dict[str, Any]] | None = None,
     ) -> None:
         """Choose the contact model; see docs/laws/ for each law's equations and units.
 
         normal: "linear" (stiffness N/m; damping kg/s or restitution) or "hertz"
         (stiffness Pa, default 4/3 E*; damping 1/(m s) or restitution).
+        Also "kuwabara_kono" (Hertz with damping (3/2) A k_h sqrt(R* delta) v_n;
+        dissipation_constant A in s), "hysteretic" (stiffness k1 and unloading_stiffness
+        k2 in N/m, optional adhesive_stiffness kc; e = sqrt(k1/k2) without adhesion) and
+        "dmt" (Hertz minus the pull-off force 4 pi gamma R*; surface_energy gamma J/m^2).
+        cohesion_force (N) pulls every touching pair together, with any normal law.
         tangential: "none", "kinetic" (tangential_damping kg/s), "linear_history"
         (tangential_stiffness N/m, default 2/7 k), "mindlin" (tangential_stiffness Pa,
         default 8 G*; tangential_damping 1/(m s)).
@@ -199,6 +222,11 @@ class Simulation:
             "restitution": restitution,
             "tangential_stiffness": tangential_stiffness,
             "tangential_damping": tangential_damping,
+            "dissipation_constant": dissipation_constant,
+            "unloading_stiffness": unloading_stiffness,
+            "adhesive_stiffness": adhesive_stiffness,
+            "surface_energy": surface_energy,
+            "cohesion_force": cohesion_force,
             "pairs": pairs or [],
         }
 
@@ -492,11 +520,20 @@ class Simulation:
         mat = self.array("material")
         dens = np.array([self.materials[m]["density"] for m in mat])
         lo, hi, _ = self.box
-        write_data(path, ids=self.ids, types=mat.astype(np.int64) + 1, diameter=2 * r,
-                   density=dens, position=self.positions, box_lo=lo, box_hi=hi,
-                   image=self.array("image"), velocity=self.velocities,
-                   angular_velocity=self.angular_velocities,
-                   title="grainflow state")
+        write_data(
+            path,
+            ids=self.ids,
+            types=mat.astype(np.int64) + 1,
+            diameter=2 * r,
+            density=dens,
+            position=self.positions,
+            box_lo=lo,
+            box_hi=hi,
+            image=self.array("image"),
+            velocity=self.velocities,
+            angular_velocity=self.angular_velocities,
+            title="grainflow state",
+        )
 
     # ------------------------------------------------------------------ engine
     def engine_config(self) -> dict[str, Any]:

@@ -31,20 +31,29 @@ pub struct MaterialConfig {
 }
 
 /// Normal force law.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum NormalKind {
     /// Linear spring-dashpot, F = k delta - c v_n.
     Linear,
     /// Hertz, F = k_h sqrt(R*) delta^(3/2) plus viscous damping.
+    #[default]
     Hertz,
+    /// Kuwabara-Kono: Hertz with damping (3/2) A k_h sqrt(R* delta) d(delta)/dt.
+    KuwabaraKono,
+    /// Hysteretic linear-plastic (Walton-Braun; Luding's variant with an adhesive
+    /// branch): loading k1, unloading k2, adhesion kc.
+    Hysteretic,
+    /// DMT adhesive Hertz contact: F = k_h sqrt(R* delta) delta - 4 pi gamma R*.
+    Dmt,
 }
 
 /// Tangential force law.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum TangentialKind {
     /// No tangential force.
+    #[default]
     None,
     /// Kinetic friction, seed 000 model I: F_t = -min(c_t |v_t|, mu F_n) t.
     Kinetic,
@@ -55,7 +64,7 @@ pub enum TangentialKind {
 }
 
 /// The contact model: normal, damping, tangential, friction.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ContactConfig {
     /// Normal law.
@@ -70,6 +79,21 @@ pub struct ContactConfig {
     /// Coefficient of restitution, mapped exactly onto the damping (0 < e <= 1).
     #[serde(default)]
     pub restitution: Option<f64>,
+    /// Kuwabara-Kono dissipative constant A (s).
+    #[serde(default)]
+    pub dissipation_constant: Option<f64>,
+    /// Hysteretic: unloading stiffness k2 (N/m), k2 >= k1 = stiffness.
+    #[serde(default)]
+    pub unloading_stiffness: Option<f64>,
+    /// Hysteretic: adhesive stiffness kc (N/m), default 0 (Walton-Braun).
+    #[serde(default)]
+    pub adhesive_stiffness: Option<f64>,
+    /// DMT: surface energy gamma (J/m^2); pull-off force 4 pi gamma R*.
+    #[serde(default)]
+    pub surface_energy: Option<f64>,
+    /// Constant cohesive force (N) pulling touching particles together, any normal law.
+    #[serde(default)]
+    pub cohesion_force: Option<f64>,
     /// Tangential law.
     pub tangential: TangentialKind,
     /// Linear history: k_t (N/m, default 2/7 k). Mindlin: k_t0 (Pa), default 8 G*.

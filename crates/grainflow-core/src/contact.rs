@@ -28,6 +28,16 @@ pub struct PairLaw {
     pub ct: f64,
     /// Friction coefficient.
     pub mu: f64,
+    /// Kuwabara-Kono: (3/2) A k_h (kg/(s m^(1/2))... so that F_d = kk sqrt(R* delta) v_n).
+    pub kk: f64,
+    /// Hysteretic: unloading stiffness k2 (N/m).
+    pub k2: f64,
+    /// Hysteretic: adhesive stiffness kc (N/m).
+    pub kc: f64,
+    /// DMT: 4 pi gamma (N/m); the pull-off force is this times R*.
+    pub adh: f64,
+    /// Constant cohesive force (N).
+    pub coh: f64,
 }
 
 /// Effective Young's modulus E* = 1 / ((1-nu1^2)/E1 + (1-nu2^2)/E2).
@@ -141,16 +151,75 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
     if let Some(d) = c.tangential_damping {
         check_nonneg("contact.tangential_damping", d)?;
     }
-    if c.normal == NormalKind::Linear && c.stiffness.is_none() {
+    let linear_like = matches!(c.normal, NormalKind::Linear | NormalKind::Hysteretic);
+    if linear_like && c.stiffness.is_none() {
         return Err(Error::invalid(
             "contact.stiffness",
             "missing",
-            "the linear law needs a stiffness (N/m)",
+            "the linear and hysteretic laws need a stiffness (N/m)",
         ));
     }
+    let need = |key: &str, v: Option<f64>, why: &str| -> Result<f64> {
+        match v {
+            Some(x) => check_nonneg(&format!("contact.{key}"), x),
+            None => Err(Error::invalid(format!("contact.{key}"), "missing", why)),
+        }
+    };
+    let (mut kk_a, mut k2, mut kc, mut gamma) = (0.0, 0.0, 0.0, 0.0);
+    match c.normal {
+        NormalKind::KuwabaraKono => {
+            kk_a = need(
+                "dissipation_constant",
+                c.dissipation_constant,
+                "kuwabara_kono needs the dissipative constant A (s)",
+            )?;
+            if c.damping.is_some() || c.restitution.is_some() {
+                return Err(Error::invalid(
+                    "contact.restitution",
+                    c.restitution.or(c.damping).unwrap_or(0.0),
+                    "kuwabara_kono takes its damping from dissipation_constant only",
+                ));
+            }
+        }
+        NormalKind::Hysteretic => {
+            k2 = need(
+                "unloading_stiffness",
+                c.unloading_stiffness,
+                "the hysteretic law needs unloading_stiffness k2 (N/m)",
+            )?;
+            let k1 = c.stiffness.unwrap_or(0.0);
+            if k2 < k1 {
+                return Err(Error::invalid(
+                    "contact.unloading_stiffness",
+                    k2,
+                    format!("must be at least the loading stiffness {k1} N/m"),
+                ));
+            }
+            kc = check_nonneg(
+                "contact.adhesive_stiffness",
+                c.adhesive_stiffness.unwrap_or(0.0),
+            )?;
+            if c.restitution.is_some() {
+                return Err(Error::invalid(
+                    "contact.restitution",
+                    c.restitution.unwrap_or(0.0),
+                    "the hysteretic law's restitution is sqrt(k1/k2): set unloading_stiffness",
+                ));
+            }
+        }
+        NormalKind::Dmt => {
+            gamma = need(
+                "surface_energy",
+                c.surface_energy,
+                "dmt needs the surface energy gamma (J/m^2)",
+            )?;
+        }
+        _ => {}
+    }
+    let coh = check_nonneg("contact.cohesion_force", c.cohesion_force.unwrap_or(0.0))?;
     if c.tangential == TangentialKind::LinearHistory
         && c.tangential_stiffness.is_none()
-        && c.normal == NormalKind::Hertz
+        && !matches!(c.normal, NormalKind::Linear | NormalKind::Hysteretic)
     {
         return Err(Error::invalid(
             "contact.tangential_stiffness",
@@ -195,13 +264,15 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                         None => (k, c.damping.unwrap_or(0.0), 0.0),
                     }
                 }
-                NormalKind::Hertz => {
+                NormalKind::Hertz | NormalKind::Dmt => {
                     let k = c.stiffness.unwrap_or(4.0 / 3.0 * estar);
                     match e {
                         Some(e) => (k, 0.0, hertz_alpha_for_restitution(e)),
                         None => (k, c.damping.unwrap_or(0.0), 0.0),
                     }
                 }
+                NormalKind::KuwabaraKono => (c.stiffness.unwrap_or(4.0 / 3.0 * estar), 0.0, 0.0),
+                NormalKind::Hysteretic => (c.stiffness.unwrap(), c.damping.unwrap_or(0.0), 0.0),
             };
             let (kt, ct) = match c.tangential {
                 TangentialKind::None => (0.0, 0.0),
@@ -233,6 +304,11 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 kt,
                 ct,
                 mu: over_mu[a * n + b].unwrap_or(c.friction),
+                kk: 1.5 * kk_a * kn,
+                k2,
+                kc,
+                adh: 4.0 * std::f64::consts::PI * gamma,
+                coh,
             });
         }
     }
@@ -262,23 +338,33 @@ pub fn evaluate(
     vrel: V3,
     m_eff: f64,
     r_eff: f64,
-    hist: &mut V3,
+    hist: &mut Hist,
     dt: f64,
 ) -> ContactForce {
     macro_rules! go {
-        ($nk:expr, $tk:expr) => {
-            evaluate_k::<{ $nk }, { $tk }>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
+        ($nk:expr) => {
+            match law.tangential {
+                TangentialKind::None => {
+                    evaluate_k::<{ $nk }, TK_NONE>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
+                }
+                TangentialKind::Kinetic => {
+                    evaluate_k::<{ $nk }, TK_KINETIC>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
+                }
+                TangentialKind::LinearHistory => {
+                    evaluate_k::<{ $nk }, TK_LINEAR>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
+                }
+                TangentialKind::Mindlin => {
+                    evaluate_k::<{ $nk }, TK_MINDLIN>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
+                }
+            }
         };
     }
-    match (law.normal, law.tangential) {
-        (NormalKind::Linear, TangentialKind::None) => go!(NK_LINEAR, TK_NONE),
-        (NormalKind::Linear, TangentialKind::Kinetic) => go!(NK_LINEAR, TK_KINETIC),
-        (NormalKind::Linear, TangentialKind::LinearHistory) => go!(NK_LINEAR, TK_LINEAR),
-        (NormalKind::Linear, TangentialKind::Mindlin) => go!(NK_LINEAR, TK_MINDLIN),
-        (NormalKind::Hertz, TangentialKind::None) => go!(NK_HERTZ, TK_NONE),
-        (NormalKind::Hertz, TangentialKind::Kinetic) => go!(NK_HERTZ, TK_KINETIC),
-        (NormalKind::Hertz, TangentialKind::LinearHistory) => go!(NK_HERTZ, TK_LINEAR),
-        (NormalKind::Hertz, TangentialKind::Mindlin) => go!(NK_HERTZ, TK_MINDLIN),
+    match law.normal {
+        NormalKind::Linear => go!(NK_LINEAR),
+        NormalKind::Hertz => go!(NK_HERTZ),
+        NormalKind::KuwabaraKono => go!(NK_KK),
+        NormalKind::Hysteretic => go!(NK_HYST),
+        NormalKind::Dmt => go!(NK_DMT),
     }
 }
 
@@ -286,6 +372,12 @@ pub fn evaluate(
 pub const NK_LINEAR: u8 = 0;
 /// Compile-time code of [`NormalKind::Hertz`].
 pub const NK_HERTZ: u8 = 1;
+/// Compile-time code of [`NormalKind::KuwabaraKono`].
+pub const NK_KK: u8 = 2;
+/// Compile-time code of [`NormalKind::Hysteretic`].
+pub const NK_HYST: u8 = 3;
+/// Compile-time code of [`NormalKind::Dmt`].
+pub const NK_DMT: u8 = 4;
 /// Compile-time code of [`TangentialKind::None`].
 pub const TK_NONE: u8 = 0;
 /// Compile-time code of [`TangentialKind::Kinetic`].
@@ -300,6 +392,9 @@ pub fn kind_codes(law: &PairLaw) -> (u8, u8) {
     let nk = match law.normal {
         NormalKind::Linear => NK_LINEAR,
         NormalKind::Hertz => NK_HERTZ,
+        NormalKind::KuwabaraKono => NK_KK,
+        NormalKind::Hysteretic => NK_HYST,
+        NormalKind::Dmt => NK_DMT,
     };
     let tk = match law.tangential {
         TangentialKind::None => TK_NONE,
@@ -320,56 +415,70 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     vrel: V3,
     m_eff: f64,
     r_eff: f64,
-    hist: &mut V3,
+    hist: &mut Hist,
     dt: f64,
 ) -> ContactForce {
     let vn = dot(vrel, n);
     let vt = sub(vrel, scale(n, vn));
     let sq = (r_eff * delta).sqrt();
-    let normal = if NK == NK_LINEAR {
-        NormalKind::Linear
-    } else {
-        NormalKind::Hertz
-    };
-    let tangential = match TK {
-        TK_NONE => TangentialKind::None,
-        TK_KINETIC => TangentialKind::Kinetic,
-        TK_LINEAR => TangentialKind::LinearHistory,
-        _ => TangentialKind::Mindlin,
-    };
-    let fn_mag = match normal {
-        NormalKind::Linear => {
+    // `f_rep` is the repulsive (elastic + viscous) part, the base of the Coulomb limit;
+    // adhesion (DMT, cohesion, the hysteretic adhesive branch) comes on top.
+    let (f_rep, f_adh) = match NK {
+        NK_LINEAR => {
             let c = law.cn_abs + law.cn_rel * (m_eff * law.kn).sqrt();
-            law.kn * delta - c * vn
+            (law.kn * delta - c * vn, 0.0)
         }
-        NormalKind::Hertz => {
+        NK_HERTZ | NK_DMT => {
             let ks = law.kn * sq;
             let mut c = law.cn_abs * m_eff * sq;
             if law.cn_rel != 0.0 {
                 c += law.cn_rel * (m_eff * ks).sqrt();
             }
-            (ks * delta - c * vn).max(0.0)
+            let adh = if NK == NK_DMT { law.adh * r_eff } else { 0.0 };
+            ((ks * delta - c * vn).max(0.0), adh)
+        }
+        NK_KK => {
+            let ks = law.kn * sq;
+            ((ks * delta - law.kk * sq * vn).max(0.0), 0.0)
+        }
+        _ => {
+            // hysteretic (Luding 2008): loading k1, unloading/reloading k2 from the
+            // plastic overlap delta0 = (1 - k1/k2) delta_max, adhesive limit -kc delta
+            let (k1, k2, kc) = (law.kn, law.k2, law.kc);
+            let mut dmax = hist[3].max(delta);
+            let mut f = k2 * (delta - (1.0 - k1 / k2) * dmax);
+            if f >= k1 * delta {
+                f = k1 * delta;
+            } else if f <= -kc * delta {
+                f = -kc * delta;
+                // move delta_max so that unloading continues from the adhesive branch
+                dmax = (k2 + kc) / (k2 - k1) * delta;
+            }
+            hist[3] = dmax;
+            (f.max(0.0) - law.cn_abs * vn, (-f).max(0.0))
         }
     };
-    let ft = match tangential {
-        TangentialKind::None => [0.0; 3],
-        TangentialKind::Kinetic => {
+    let fn_mag = f_rep - f_adh - law.coh;
+    let fcap = law.mu * f_rep.max(0.0);
+    let ft = match TK {
+        TK_NONE => [0.0; 3],
+        TK_KINETIC => {
             let vt_mag = norm(vt);
             if vt_mag > 0.0 {
-                let f = (law.ct * vt_mag).min(law.mu * fn_mag.max(0.0));
+                let f = (law.ct * vt_mag).min(fcap);
                 scale(vt, -f / vt_mag)
             } else {
                 [0.0; 3]
             }
         }
-        TangentialKind::LinearHistory | TangentialKind::Mindlin => {
-            let (kt, ct) = if tangential == TangentialKind::Mindlin {
+        _ => {
+            let (kt, ct) = if TK == TK_MINDLIN {
                 (law.kt * sq, law.ct * m_eff * sq)
             } else {
                 (law.kt, law.ct)
             };
             // rotate the stored displacement into the current tangent plane, keep |xi|
-            let h = *hist;
+            let h = hist_t(hist);
             let hn = dot(h, n);
             let mut xi = h;
             if hn != 0.0 {
@@ -386,10 +495,9 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
                 -kt * xi[1] - ct * vt[1],
                 -kt * xi[2] - ct * vt[2],
             ];
-            let fmax = law.mu * fn_mag.max(0.0);
             let f2 = norm2(f);
-            if f2 > fmax * fmax {
-                let s = if f2 > 0.0 { fmax / f2.sqrt() } else { 0.0 };
+            if f2 > fcap * fcap {
+                let s = if f2 > 0.0 { fcap / f2.sqrt() } else { 0.0 };
                 f = scale(f, s);
                 // xi consistent with the capped force (Cundall-Strack slip)
                 xi = if kt > 0.0 {
@@ -398,7 +506,9 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
                     [0.0; 3]
                 };
             }
-            *hist = xi;
+            hist[0] = xi[0];
+            hist[1] = xi[1];
+            hist[2] = xi[2];
             f
         }
     };
@@ -407,12 +517,21 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
 
 /// Elastic energy stored in a contact (J): normal part plus tangential spring.
 #[inline]
-pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: V3) -> f64 {
+pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: Hist) -> f64 {
     let sq = (r_eff * delta).sqrt();
     let en = match law.normal {
         NormalKind::Linear => 0.5 * law.kn * delta * delta,
-        NormalKind::Hertz => 0.4 * law.kn * sq * delta * delta,
+        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt => {
+            0.4 * law.kn * sq * delta * delta
+        }
+        NormalKind::Hysteretic => {
+            // energy recoverable along the unloading branch from delta to delta0
+            let d0 = (1.0 - law.kn / law.k2) * hist[3].max(delta);
+            let x = (delta - d0).max(0.0);
+            0.5 * law.k2 * x * x
+        }
     };
+    let hist = hist_t(&hist);
     let kt = match law.tangential {
         TangentialKind::LinearHistory => law.kt,
         TangentialKind::Mindlin => law.kt * sq,
@@ -425,9 +544,11 @@ pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: V3) -> f64 {
 /// the damped linear law where the speed does not matter).
 pub fn contact_time(law: &PairLaw, m_eff: f64, r_eff: f64, v: f64) -> f64 {
     match law.normal {
-        NormalKind::Linear => {
-            let c = law.cn_abs + law.cn_rel * (m_eff * law.kn).sqrt();
-            let w0 = law.kn / m_eff;
+        NormalKind::Linear | NormalKind::Hysteretic => {
+            // the hysteretic law is resolved on its stiffer unloading branch
+            let k = law.kn.max(law.k2);
+            let c = law.cn_abs + law.cn_rel * (m_eff * k).sqrt();
+            let w0 = k / m_eff;
             let eta = c / (2.0 * m_eff);
             let w2 = w0 - eta * eta;
             if w2 > 0.0 {
@@ -436,7 +557,7 @@ pub fn contact_time(law: &PairLaw, m_eff: f64, r_eff: f64, v: f64) -> f64 {
                 std::f64::consts::PI / w0.sqrt()
             }
         }
-        NormalKind::Hertz => {
+        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt => {
             // F = K delta^{3/2}, K = k_h sqrt(R*): delta_max = (5 m* v^2 / (4 K))^{2/5},
             // t_c = 2.9432 delta_max / v.
             let k = law.kn * r_eff.sqrt();

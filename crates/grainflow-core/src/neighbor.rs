@@ -32,7 +32,7 @@ pub struct NeighborList {
     pub pairs: Vec<PairData>,
     /// Per pair tangential history: displacement of i relative to j in the tangent
     /// plane (m); zero when not touching.
-    pub hist: Vec<V3>,
+    pub hist: Vec<Hist>,
     /// Per pair constants: effective radius R* = R_i R_j / (R_i + R_j) and reduced mass
     /// m* = 1 / (1/m_i + 1/m_j) (a frozen particle counts as infinite mass).
     pub reduced: Vec<[f64; 2]>,
@@ -165,7 +165,7 @@ impl NeighborList {
         domain: &Domain,
         p: &mut ParticleSet,
         dimension: u32,
-        extra: &mut Vec<V3>,
+        extra: &mut Vec<Hist>,
         stride: usize,
     ) {
         let n = p.len();
@@ -259,7 +259,7 @@ impl NeighborList {
         let n_old = old_start.len().saturating_sub(1);
         let have_old = n_old > 0;
         let pairs = vec![PairData::default(); total as usize];
-        let mut hist = vec![[0.0; 3]; total as usize];
+        let mut hist = vec![[0.0; 4]; total as usize];
         if have_old && !old_hist.is_empty() {
             let rs = &row_start;
             let jv_ref = &jv;
@@ -277,7 +277,7 @@ impl NeighborList {
                 let (s, e) = (old_start[lo_] as usize, old_start[lo_ + 1] as usize);
                 if let Ok(pos_) = old_j[s..e].binary_search(&(hi_ as u32)) {
                     let h = old_hist[s + pos_];
-                    *pd = if flip { scale(h, -1.0) } else { h };
+                    *pd = if flip { [-h[0], -h[1], -h[2], h[3]] } else { h };
                 }
             });
         }

@@ -69,7 +69,7 @@ pub struct Engine {
     /// Verlet list and pair data.
     pub nlist: NeighborList,
     /// Tangential history per particle and wall (`N * n_walls`).
-    pub wall_hist: Vec<V3>,
+    pub wall_hist: Vec<Hist>,
     /// Force on the particle from each wall, last evaluation (`N * n_walls`).
     pub wall_force: Vec<V3>,
     /// True once dt, lists and forces are set up.
@@ -392,7 +392,7 @@ impl Engine {
             p.frozen.push(fz);
             p.image.push(img);
         }
-        self.wall_hist.resize(p.len() * nw, [0.0; 3]);
+        self.wall_hist.resize(p.len() * nw, [0.0; 4]);
         self.wall_force.resize(p.len() * nw, [0.0; 3]);
         self.next_id = self
             .next_id
@@ -517,12 +517,12 @@ impl Engine {
                 let v = if vref.is_nan() {
                     // Hertz: v such that delta_max = 0.01 min radius
                     match law.normal {
-                        NormalKind::Hertz => {
+                        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt => {
                             let k = law.kn * reff.sqrt();
                             let d: f64 = 0.01 * min_r;
                             (0.8 * k * d.powf(2.5) / meff).sqrt()
                         }
-                        NormalKind::Linear => 1.0,
+                        NormalKind::Linear | NormalKind::Hysteretic => 1.0,
                     }
                 } else {
                     vref
@@ -784,9 +784,9 @@ impl Engine {
             let row_start = &nl.row_start;
             let jv = &nl.j;
             self.row_sum.resize(n, ([0.0; 3], [0.0; 3]));
-            let mut slices: Vec<(usize, &mut [PairData], &mut [V3])> = Vec::new();
+            let mut slices: Vec<(usize, &mut [PairData], &mut [Hist])> = Vec::new();
             let mut rest: &mut [PairData] = &mut nl.pairs;
-            let mut rest_h: &mut [V3] = &mut nl.hist;
+            let mut rest_h: &mut [Hist] = &mut nl.hist;
             let mut first = 0usize;
             while first < n {
                 let last = (first + CHUNK).min(n);
@@ -831,16 +831,24 @@ impl Engine {
                     pair_chunk::<{ $nk }, { $tk }> as PairChunkFn
                 };
             }
-            use contact::{NK_HERTZ, NK_LINEAR, TK_KINETIC, TK_LINEAR, TK_MINDLIN, TK_NONE};
-            let f: PairChunkFn = match (nk, tk) {
-                (NK_LINEAR, TK_NONE) => pick!(NK_LINEAR, TK_NONE),
-                (NK_LINEAR, TK_KINETIC) => pick!(NK_LINEAR, TK_KINETIC),
-                (NK_LINEAR, TK_LINEAR) => pick!(NK_LINEAR, TK_LINEAR),
-                (NK_LINEAR, _) => pick!(NK_LINEAR, TK_MINDLIN),
-                (_, TK_NONE) => pick!(NK_HERTZ, TK_NONE),
-                (_, TK_KINETIC) => pick!(NK_HERTZ, TK_KINETIC),
-                (_, TK_LINEAR) => pick!(NK_HERTZ, TK_LINEAR),
-                _ => pick!(NK_HERTZ, TK_MINDLIN),
+            use contact::{NK_DMT, NK_HERTZ, NK_HYST, NK_KK, NK_LINEAR};
+            use contact::{TK_KINETIC, TK_LINEAR, TK_MINDLIN, TK_NONE};
+            macro_rules! by_tk {
+                ($nk:expr) => {
+                    match tk {
+                        TK_NONE => pick!($nk, TK_NONE),
+                        TK_KINETIC => pick!($nk, TK_KINETIC),
+                        TK_LINEAR => pick!($nk, TK_LINEAR),
+                        _ => pick!($nk, TK_MINDLIN),
+                    }
+                };
+            }
+            let f: PairChunkFn = match nk {
+                NK_LINEAR => by_tk!(NK_LINEAR),
+                NK_HERTZ => by_tk!(NK_HERTZ),
+                NK_KK => by_tk!(NK_KK),
+                NK_HYST => by_tk!(NK_HYST),
+                _ => by_tk!(NK_DMT),
             };
             slices
                 .into_par_iter()
@@ -869,7 +877,7 @@ impl Engine {
             (&p.pos, &p.radius, &p.mass, &p.inertia, &p.material);
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         let wstride = nw.max(1);
-        let mut dummy_h = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
+        let mut dummy_h = vec![[0.0; 4]; if nw == 0 { n } else { 0 }];
         let mut dummy_f = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
         let (wh, wf) = if nw == 0 {
             (&mut dummy_h[..], &mut dummy_f[..])
@@ -908,7 +916,7 @@ impl Engine {
                         let dist = wall.distance(pos[i]);
                         let delta = ri - dist;
                         if delta <= 0.0 {
-                            whc[slot] = [0.0; 3];
+                            whc[slot] = [0.0; 4];
                             wfc[slot] = [0.0; 3];
                             continue;
                         }
@@ -981,7 +989,7 @@ struct PairCtx<'a> {
     reduced: &'a [[f64; 2]],
 }
 
-type PairChunkFn = fn(&PairCtx<'_>, usize, &mut [PairData], &mut [V3], &mut [(V3, V3)]);
+type PairChunkFn = fn(&PairCtx<'_>, usize, &mut [PairData], &mut [Hist], &mut [(V3, V3)]);
 
 /// The pair pass over the rows `first..first + CHUNK`, for one combination of law kinds
 /// fixed at compile time (no dispatch per pair).
@@ -989,7 +997,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
     chunk: &mut [PairData],
-    hchunk: &mut [V3],
+    hchunk: &mut [Hist],
     rsum: &mut [(V3, V3)],
 ) {
     let PairCtx {
@@ -1039,7 +1047,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let r2 = norm2(dx);
             let rs = ri + rj;
             if r2 >= rs * rs {
-                *ph = [0.0; 3];
+                *ph = [0.0; 4];
                 *pd = PairData::default();
                 continue;
             }

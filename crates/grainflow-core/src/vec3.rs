@@ -47,3 +47,13 @@ pub fn norm(a: V3) -> f64 {
 pub fn finite(a: V3) -> bool {
     a[0].is_finite() && a[1].is_finite() && a[2].is_finite()
 }
+
+/// Per-contact history: `[0..3]` tangential spring displacement (flips sign when i and j
+/// swap), `[3]` a normal-law scalar (largest overlap of the hysteretic law; no flip).
+pub type Hist = [f64; 4];
+
+/// The tangential part of a history.
+#[inline(always)]
+pub fn hist_t(h: &Hist) -> V3 {
+    [h[0], h[1], h[2]]
+}

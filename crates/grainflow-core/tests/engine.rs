@@ -33,7 +33,7 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
             tangential_stiffness: Some(300.0),
             tangential_damping: None,
             friction: 0.5,
-            pairs: vec![],
+            ..Default::default()
         },
         walls: vec![],
         dt: None,

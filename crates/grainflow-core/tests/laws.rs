@@ -1,0 +1,53 @@
+//! Force-overlap paths of the history-dependent normal laws.
+use grainflow_core::config::{NormalKind, TangentialKind};
+use grainflow_core::contact::{evaluate, PairLaw};
+
+fn hysteretic(k1: f64, k2: f64, kc: f64) -> PairLaw {
+    PairLaw {
+        normal: NormalKind::Hysteretic,
+        kn: k1,
+        cn_abs: 0.0,
+        cn_rel: 0.0,
+        tangential: TangentialKind::None,
+        kt: 0.0,
+        ct: 0.0,
+        mu: 0.0,
+        kk: 0.0,
+        k2,
+        kc,
+        adh: 0.0,
+        coh: 0.0,
+    }
+}
+
+fn force(law: &PairLaw, delta: f64, hist: &mut [f64; 4]) -> f64 {
+    let n = [1.0, 0.0, 0.0];
+    evaluate(law, delta, n, [0.0; 3], 1.0, 1.0, hist, 0.0).fn_mag
+}
+
+/// Luding (2008), Granular Matter 10:235: loading on k1, unloading on k2 from
+/// delta0 = (1 - k1/k2) delta_max, adhesive branch -kc delta, reloading on k2 up to k1.
+#[test]
+fn issue_3_hysteretic_force_follows_loading_unloading_and_adhesive_branches() {
+    let (k1, k2, kc) = (1.0e5, 5.0e5, 0.5e5);
+    let law = hysteretic(k1, k2, kc);
+    let mut h = [0.0; 4];
+    // loading
+    for &d in &[1e-6, 5e-6, 1e-5] {
+        assert!((force(&law, d, &mut h) - k1 * d).abs() < 1e-9);
+    }
+    let d0 = (1.0 - k1 / k2) * 1e-5;
+    // unloading on k2
+    let d = 9e-6;
+    assert!((force(&law, d, &mut h) - k2 * (d - d0)).abs() < 1e-9);
+    // reloading below delta_max stays on k2
+    let d = 9.5e-6;
+    assert!((force(&law, d, &mut h) - k2 * (d - d0)).abs() < 1e-9);
+    // down to the adhesive limit: k2 (d - d0) = -kc d  at d = k2 d0 / (k2 + kc)
+    let d_adh = k2 * d0 / (k2 + kc);
+    let d = 0.5 * d_adh;
+    assert!((force(&law, d, &mut h) + kc * d).abs() < 1e-9);
+    // past the maximum again: back on k1
+    let mut h2 = h;
+    assert!((force(&law, 2e-5, &mut h2) - k1 * 2e-5).abs() < 1e-9);
+}
