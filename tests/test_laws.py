@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
-from helpers import measure_collision
 
 from grainflow import Simulation
 from grainflow.scenario import parse_scenario
+from helpers import measure_collision
 
 RHO, R = 2700.0, 2.5e-3
 M = RHO * 4 / 3 * math.pi * R**3
