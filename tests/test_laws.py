@@ -168,3 +168,104 @@ def test_hysteretic_needs_its_unloading_stiffness():
     with pytest.raises(ScenarioError, match="at least the loading stiffness"):
         sim.prepare()
     assert np.isfinite(M)
+
+
+def sphere_on_plane(angle: float, v0: float = 0.0, w0=(0.0, 0.0, 0.0), **contact):
+    th = math.radians(angle)
+    g = 9.81 * np.array([math.sin(th), 0.0, -math.cos(th)])
+    sim = Simulation(3, (0, 0, 0), (0.1, 0.1, 0.1), (True, True, False), gravity=g)
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.5, **contact)
+    sim.add_wall([0, 0, 0], [0, 0, 1], "m")
+    r = 1e-3
+    sim.add_particles(r, [[0.05, 0.05, r - 2e-7]], [[v0, 0, 0]], [w0])
+    return sim
+
+
+@pytest.mark.parametrize("rolling", ["constant", "spring"])
+def test_rolling_resistance_decelerates_a_rolling_sphere_at_5_7_mu_r_g(rolling: str):
+    """On a flat plane, a couple mu_r R F_n against rolling gives dv/dt = -(5/7) mu_r g
+    for a sphere rolling without slip (Ai et al. 2011, model A; model C once plastic)."""
+    mu_r = 0.05
+    extra = {"rolling_stiffness": 1e-4} if rolling == "spring" else {}
+    r = 1e-3
+    sim = sphere_on_plane(
+        0.0, v0=0.2, w0=(0.0, 0.2 / r, 0.0), rolling=rolling, rolling_friction=mu_r, **extra
+    )
+    sim.run(0.02)
+    v1, t1 = sim.velocities[0, 0], sim.time
+    sim.run(0.1)
+    acc = (sim.velocities[0, 0] - v1) / (sim.time - t1)
+    assert acc == pytest.approx(-5 / 7 * mu_r * 9.81, rel=0.02)
+
+
+def test_spring_rolling_resistance_holds_a_sphere_on_a_gentle_incline():
+    """Static when tan(theta) < mu_r; rolls at (5/7) g (sin - mu_r cos) above."""
+    held = sphere_on_plane(5.0, rolling="spring", rolling_friction=0.2, rolling_stiffness=1e-4)
+    held.run(0.05)
+    x0 = held.positions[0, 0]
+    held.run(0.1)
+    # without rolling resistance it would roll 3 mm in this time (a = 5/7 g sin 5 deg);
+    # it only oscillates on its (undamped) tangential and rolling springs
+    assert abs(held.positions[0, 0] - x0) < 1e-5
+    th = math.radians(20.0)
+    rolls = sphere_on_plane(20.0, rolling="spring", rolling_friction=0.2, rolling_stiffness=1e-4)
+    rolls.run(0.02)
+    v1, t1 = rolls.velocities[0, 0], rolls.time
+    rolls.run(0.05)
+    acc = (rolls.velocities[0, 0] - v1) / (rolls.time - t1)
+    assert acc == pytest.approx(5 / 7 * 9.81 * (math.sin(th) - 0.2 * math.cos(th)), rel=0.02)
+
+
+def test_twisting_resistance_spins_down_at_constant_rate():
+    """A sphere spinning about the normal of the floor: sliding twist couple
+    mu_tw R m g gives dw/dt = -mu_tw m g R / I = -(5/2) mu_tw g / R."""
+    mu_tw, r = 0.1, 1e-3
+    sim = sphere_on_plane(
+        0.0,
+        w0=(0.0, 0.0, 50.0),
+        twisting="spring",
+        twisting_friction=mu_tw,
+        twisting_stiffness=1e-5,
+    )
+    sim.run(0.005)
+    w1, t1 = sim.angular_velocities[0, 2], sim.time
+    sim.run(0.005)
+    rate = (sim.angular_velocities[0, 2] - w1) / (sim.time - t1)
+    assert rate == pytest.approx(-2.5 * mu_tw * 9.81 / r, rel=0.02)
+
+
+def test_couples_conserve_angular_momentum_between_particles():
+    """Rolling and twisting couples act equal and opposite on i and j: total angular
+    momentum of a free pair (no walls, no gravity) is conserved to round-off. (The
+    tangential force is left out: its torques use the radii as lever arms, as LAMMPS
+    does, which breaks the balance by delta/(R_i + R_j).)"""
+    sim = Simulation(3, (0, 0, 0), (0.02, 0.02, 0.02), (True, True, True))
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.set_contact(
+        "linear",
+        stiffness=1e3,
+        restitution=0.9,
+        rolling="spring",
+        rolling_friction=0.1,
+        rolling_stiffness=1e-5,
+        twisting="spring",
+        twisting_friction=0.1,
+        twisting_stiffness=1e-5,
+        cohesion_force=1e-4,
+    )
+    sim.add_particles(
+        1e-3,
+        [[0.01, 0.01, 0.01], [0.01, 0.01, 0.012 - 1e-6]],
+        angular_velocity=[[10.0, -5.0, 30.0], [0.0, 2.0, -3.0]],
+    )
+
+    def ang_mom():
+        x, v, w = sim.positions, sim.velocities, sim.angular_velocities
+        m, inertia = sim.array("mass"), sim.array("inertia")
+        return (np.cross(x, m[:, None] * v) + inertia[:, None] * w).sum(axis=0)
+
+    sim.prepare()
+    l0 = ang_mom()
+    sim.run_steps(2000)
+    assert np.abs(ang_mom() - l0).max() < 1e-12 * np.abs(l0).max()

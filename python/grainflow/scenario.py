@@ -14,7 +14,13 @@ from pathlib import Path
 from typing import Any
 
 from grainflow.errors import ScenarioError
-from grainflow.simulation import NORMAL_LAWS, TANGENTIAL_LAWS, Simulation
+from grainflow.simulation import (
+    NORMAL_LAWS,
+    ROLLING_LAWS,
+    TANGENTIAL_LAWS,
+    TWISTING_LAWS,
+    Simulation,
+)
 
 _MISSING = object()
 
@@ -296,6 +302,12 @@ def parse_scenario(
         adhesive_stiffness=c.number("adhesive_stiffness", None, nonneg=True),
         surface_energy=c.number("surface_energy", None, nonneg=True),
         cohesion_force=c.number("cohesion_force", None, nonneg=True),
+        rolling=c.string("rolling", "none", ROLLING_LAWS),
+        rolling_friction=c.number("rolling_friction", 0.0, nonneg=True),
+        rolling_stiffness=c.number("rolling_stiffness", None, positive=True),
+        twisting=c.string("twisting", "none", TWISTING_LAWS),
+        twisting_friction=c.number("twisting_friction", 0.0, nonneg=True),
+        twisting_stiffness=c.number("twisting_stiffness", None, positive=True),
         pairs=pairs,
     )
     cohesion_k = c.number("cohesion_weight_ratio", None, nonneg=True)

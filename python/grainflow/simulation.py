@@ -24,6 +24,8 @@ from grainflow.errors import ScenarioError
 
 NORMAL_LAWS = ("linear", "hertz", "kuwabara_kono", "hysteretic", "dmt")
 TANGENTIAL_LAWS = ("none", "kinetic", "linear_history", "mindlin")
+ROLLING_LAWS = ("none", "constant", "spring")
+TWISTING_LAWS = ("none", "spring")
 
 
 def _core_error(e: ValueError, key_prefix: str | None = None) -> ScenarioError:
@@ -189,6 +191,12 @@ class Simulation:
         adhesive_stiffness: float | None = None,
         surface_energy: float | None = None,
         cohesion_force: float | None = None,
+        rolling: str = "none",
+        rolling_friction: float = 0.0,
+        rolling_stiffness: float | None = None,
+        twisting: str = "none",
+        twisting_friction: float = 0.0,
+        twisting_stiffness: float | None = None,
         pairs: list[dict[str, Any]] | None = None,
     ) -> None:
         """Choose the contact model; see docs/laws/ for each law's equations and units.
@@ -200,6 +208,9 @@ class Simulation:
         k2 in N/m, optional adhesive_stiffness kc; e = sqrt(k1/k2) without adhesion) and
         "dmt" (Hertz minus the pull-off force 4 pi gamma R*; surface_energy gamma J/m^2).
         cohesion_force (N) pulls every touching pair together, with any normal law.
+        rolling: "none", "constant" (couple -mu_r R* F_n along the rolling velocity) or
+        "spring" (rolling_stiffness k_r N m/rad, capped at mu_r R* F_n); twisting: "none"
+        or "spring" (twisting_stiffness k_tw N m/rad, capped at mu_tw R* F_n).
         tangential: "none", "kinetic" (tangential_damping kg/s), "linear_history"
         (tangential_stiffness N/m, default 2/7 k), "mindlin" (tangential_stiffness Pa,
         default 8 G*; tangential_damping 1/(m s)).
@@ -213,7 +224,21 @@ class Simulation:
             raise ScenarioError(
                 "contact.tangential", tangential, f"must be one of {', '.join(TANGENTIAL_LAWS)}"
             )
+        if rolling not in ROLLING_LAWS:
+            raise ScenarioError(
+                "contact.rolling", rolling, f"must be one of {', '.join(ROLLING_LAWS)}"
+            )
+        if twisting not in TWISTING_LAWS:
+            raise ScenarioError(
+                "contact.twisting", twisting, f"must be one of {', '.join(TWISTING_LAWS)}"
+            )
         self.contact = {
+            "rolling": rolling,
+            "rolling_friction": float(rolling_friction),
+            "rolling_stiffness": rolling_stiffness,
+            "twisting": twisting,
+            "twisting_friction": float(twisting_friction),
+            "twisting_stiffness": twisting_stiffness,
             "normal": normal,
             "tangential": tangential,
             "friction": float(friction),

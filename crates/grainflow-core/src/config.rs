@@ -63,6 +63,30 @@ pub enum TangentialKind {
     Mindlin,
 }
 
+/// Rolling resistance (Ai et al. 2011, Powder Technol. 206:269 classify the models).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RollingKind {
+    /// No rolling resistance.
+    #[default]
+    None,
+    /// Constant directional torque (model A): M = -mu_r R* F_n w_r / |w_r|.
+    Constant,
+    /// Elastic-plastic spring (model C without dashpot): M = -k_r theta_r, |M| <= mu_r R* F_n.
+    Spring,
+}
+
+/// Twisting resistance about the contact normal.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TwistingKind {
+    /// No twisting resistance.
+    #[default]
+    None,
+    /// Elastic-plastic spring: M = -k_tw theta_tw n, |M| <= mu_tw R* F_n.
+    Spring,
+}
+
 /// The contact model: normal, damping, tangential, friction.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
@@ -94,6 +118,24 @@ pub struct ContactConfig {
     /// Constant cohesive force (N) pulling touching particles together, any normal law.
     #[serde(default)]
     pub cohesion_force: Option<f64>,
+    /// Rolling resistance law.
+    #[serde(default)]
+    pub rolling: RollingKind,
+    /// Rolling friction coefficient mu_r: the couple is capped at mu_r R* F_n.
+    #[serde(default)]
+    pub rolling_friction: f64,
+    /// Rolling spring stiffness k_r (N m/rad), spring type only.
+    #[serde(default)]
+    pub rolling_stiffness: Option<f64>,
+    /// Twisting resistance law.
+    #[serde(default)]
+    pub twisting: TwistingKind,
+    /// Twisting friction coefficient mu_tw: the couple is capped at mu_tw R* F_n.
+    #[serde(default)]
+    pub twisting_friction: f64,
+    /// Twisting spring stiffness k_tw (N m/rad).
+    #[serde(default)]
+    pub twisting_stiffness: Option<f64>,
     /// Tangential law.
     pub tangential: TangentialKind,
     /// Linear history: k_t (N/m, default 2/7 k). Mindlin: k_t0 (Pa), default 8 G*.

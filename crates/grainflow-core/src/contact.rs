@@ -4,7 +4,9 @@
 //! statically dispatched in the force loop). Sign conventions: `n` is the unit vector
 //! from j to i, `delta > 0` the overlap, `vrel` the velocity of i's contact point
 //! relative to j's. The force returned acts on i.
-use crate::config::{ContactConfig, MaterialConfig, NormalKind, TangentialKind};
+use crate::config::{
+    ContactConfig, MaterialConfig, NormalKind, RollingKind, TangentialKind, TwistingKind,
+};
 use crate::error::{check_nonneg, check_positive, Error, Result};
 use crate::vec3::*;
 use serde::{Deserialize, Serialize};
@@ -38,6 +40,95 @@ pub struct PairLaw {
     pub adh: f64,
     /// Constant cohesive force (N).
     pub coh: f64,
+    /// Rolling resistance law.
+    pub rolling: RollingKind,
+    /// Rolling friction coefficient.
+    pub mu_r: f64,
+    /// Rolling stiffness (N m/rad).
+    pub k_r: f64,
+    /// Twisting resistance law.
+    pub twisting: TwistingKind,
+    /// Twisting friction coefficient.
+    pub mu_tw: f64,
+    /// Twisting stiffness (N m/rad).
+    pub k_tw: f64,
+}
+
+impl PairLaw {
+    /// True when the law exerts rolling or twisting couples.
+    pub fn has_couples(&self) -> bool {
+        self.rolling != RollingKind::None || self.twisting != TwistingKind::None
+    }
+}
+
+/// Rolling and twisting couple on i (on j it is the opposite), updating `h`:
+/// `h[0..3]` the rolling angle vector (flips with i and j), `h[3]` the twist angle.
+///
+/// `w_rel` = w_i - w_j, `f_rep` the repulsive normal force that caps the couples.
+#[inline]
+pub fn couple(
+    law: &PairLaw,
+    n: V3,
+    w_rel: V3,
+    r_eff: f64,
+    f_rep: f64,
+    h: &mut Hist,
+    dt: f64,
+) -> V3 {
+    let wn = dot(w_rel, n);
+    let w_roll = sub(w_rel, scale(n, wn));
+    let mut m = [0.0; 3];
+    let f = f_rep.max(0.0);
+    match law.rolling {
+        RollingKind::None => {}
+        RollingKind::Constant => {
+            let wr = norm(w_roll);
+            if wr > 0.0 {
+                m = scale(w_roll, -law.mu_r * r_eff * f / wr);
+            }
+        }
+        RollingKind::Spring => {
+            let old = hist_t(h);
+            let on = dot(old, n);
+            let mut th = old;
+            if on != 0.0 {
+                let o2 = norm2(old);
+                th = sub(old, scale(n, on));
+                let t2 = norm2(th);
+                if t2 > 0.0 {
+                    th = scale(th, (o2 / t2).sqrt());
+                }
+            }
+            th = add(th, scale(w_roll, dt));
+            let mut mr = scale(th, -law.k_r);
+            let cap = law.mu_r * r_eff * f;
+            let m2 = norm2(mr);
+            if m2 > cap * cap {
+                mr = scale(mr, if m2 > 0.0 { cap / m2.sqrt() } else { 0.0 });
+                th = if law.k_r > 0.0 {
+                    scale(mr, -1.0 / law.k_r)
+                } else {
+                    [0.0; 3]
+                };
+            }
+            h[0] = th[0];
+            h[1] = th[1];
+            h[2] = th[2];
+            m = mr;
+        }
+    }
+    if law.twisting == TwistingKind::Spring {
+        let mut th = h[3] + wn * dt;
+        let mut mt = -law.k_tw * th;
+        let cap = law.mu_tw * r_eff * f;
+        if mt.abs() > cap {
+            mt = cap * mt.signum();
+            th = if law.k_tw > 0.0 { -mt / law.k_tw } else { 0.0 };
+        }
+        h[3] = th;
+        m = add(m, scale(n, mt));
+    }
+    m
 }
 
 /// Effective Young's modulus E* = 1 / ((1-nu1^2)/E1 + (1-nu2^2)/E2).
@@ -217,6 +308,30 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
         _ => {}
     }
     let coh = check_nonneg("contact.cohesion_force", c.cohesion_force.unwrap_or(0.0))?;
+    let mu_r = check_nonneg("contact.rolling_friction", c.rolling_friction)?;
+    let k_r = match (c.rolling, c.rolling_stiffness) {
+        (RollingKind::Spring, None) => {
+            return Err(Error::invalid(
+                "contact.rolling_stiffness",
+                "missing",
+                "the spring rolling resistance needs rolling_stiffness k_r (N m/rad)",
+            ))
+        }
+        (_, Some(k)) => check_positive("contact.rolling_stiffness", k)?,
+        _ => 0.0,
+    };
+    let mu_tw = check_nonneg("contact.twisting_friction", c.twisting_friction)?;
+    let k_tw = match (c.twisting, c.twisting_stiffness) {
+        (TwistingKind::Spring, None) => {
+            return Err(Error::invalid(
+                "contact.twisting_stiffness",
+                "missing",
+                "the spring twisting resistance needs twisting_stiffness k_tw (N m/rad)",
+            ))
+        }
+        (_, Some(k)) => check_positive("contact.twisting_stiffness", k)?,
+        _ => 0.0,
+    };
     if c.tangential == TangentialKind::LinearHistory
         && c.tangential_stiffness.is_none()
         && !matches!(c.normal, NormalKind::Linear | NormalKind::Hysteretic)
@@ -309,6 +424,12 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 kc,
                 adh: 4.0 * std::f64::consts::PI * gamma,
                 coh,
+                rolling: c.rolling,
+                mu_r,
+                k_r,
+                twisting: c.twisting,
+                mu_tw,
+                k_tw,
             });
         }
     }
@@ -320,6 +441,9 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
 pub struct ContactForce {
     /// Normal force magnitude (positive = repulsive); along n on i.
     pub fn_mag: f64,
+    /// Its repulsive part (elastic + viscous, before adhesion), the base of the
+    /// Coulomb and rolling limits.
+    pub f_rep: f64,
     /// Tangential force on i.
     pub ft: V3,
 }
@@ -512,7 +636,7 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
             f
         }
     };
-    ContactForce { fn_mag, ft }
+    ContactForce { fn_mag, f_rep, ft }
 }
 
 /// Elastic energy stored in a contact (J): normal part plus tangential spring.

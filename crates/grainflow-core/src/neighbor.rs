@@ -33,6 +33,13 @@ pub struct NeighborList {
     /// Per pair tangential history: displacement of i relative to j in the tangent
     /// plane (m); zero when not touching.
     pub hist: Vec<Hist>,
+    /// True when the law has rolling or twisting couples: then `roll_hist` and
+    /// `couples` are kept per pair.
+    pub with_couples: bool,
+    /// Per pair rolling angle vector `[0..3]` (flips with i and j) and twist angle `[3]`.
+    pub roll_hist: Vec<Hist>,
+    /// Per pair rolling + twisting couple on i of the last evaluation (on j: minus it).
+    pub couples: Vec<V3>,
     /// Per pair constants: effective radius R* = R_i R_j / (R_i + R_j) and reduced mass
     /// m* = 1 / (1/m_i + 1/m_j) (a frozen particle counts as infinite mass).
     pub reduced: Vec<[f64; 2]>,
@@ -165,7 +172,7 @@ impl NeighborList {
         domain: &Domain,
         p: &mut ParticleSet,
         dimension: u32,
-        extra: &mut Vec<Hist>,
+        extra: &mut [&mut Vec<Hist>],
         stride: usize,
     ) {
         let n = p.len();
@@ -209,10 +216,16 @@ impl NeighborList {
         }
         p.permute(&perm);
         if stride > 0 {
-            let old = std::mem::take(extra);
-            *extra = Vec::with_capacity(old.len());
-            for &k in &perm {
-                extra.extend_from_slice(&old[k * stride..(k + 1) * stride]);
+            for ex in extra.iter_mut() {
+                if ex.is_empty() {
+                    continue;
+                }
+                let old = std::mem::take(&mut **ex);
+                let mut new = Vec::with_capacity(old.len());
+                for &k in &perm {
+                    new.extend_from_slice(&old[k * stride..(k + 1) * stride]);
+                }
+                **ex = new;
             }
         }
         // candidate pairs per row (slots are now in cell order)
@@ -260,12 +273,14 @@ impl NeighborList {
         let have_old = n_old > 0;
         let pairs = vec![PairData::default(); total as usize];
         let mut hist = vec![[0.0; 4]; total as usize];
+        let old_roll = std::mem::take(&mut self.roll_hist);
+        let mut roll_hist = vec![[0.0; 4]; if self.with_couples { total as usize } else { 0 }];
         if have_old && !old_hist.is_empty() {
             let rs = &row_start;
             let jv_ref = &jv;
             let permr = &perm;
-            hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
-                // row of pair k: binary search in row_start
+            // where pair k sat in the old list, and whether i and j swapped
+            let locate = |k: usize| -> Option<(usize, bool)> {
                 let a = rs.partition_point(|&s| s as usize <= k) - 1;
                 let b = jv_ref[k] as usize;
                 let (oa, ob) = (permr[a], permr[b]);
@@ -274,12 +289,29 @@ impl NeighborList {
                 } else {
                     (ob, oa, true)
                 };
+                if hi_ >= n_old {
+                    return None;
+                }
                 let (s, e) = (old_start[lo_] as usize, old_start[lo_ + 1] as usize);
-                if let Ok(pos_) = old_j[s..e].binary_search(&(hi_ as u32)) {
-                    let h = old_hist[s + pos_];
+                old_j[s..e]
+                    .binary_search(&(hi_ as u32))
+                    .ok()
+                    .map(|q| (s + q, flip))
+            };
+            hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
+                if let Some((q, flip)) = locate(k) {
+                    let h = old_hist[q];
                     *pd = if flip { [-h[0], -h[1], -h[2], h[3]] } else { h };
                 }
             });
+            if !old_roll.is_empty() && !roll_hist.is_empty() {
+                roll_hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
+                    if let Some((q, flip)) = locate(k) {
+                        let h = old_roll[q];
+                        *pd = if flip { [-h[0], -h[1], -h[2], h[3]] } else { h };
+                    }
+                });
+            }
         }
         // reverse index
         let mut rev_count = vec![0u32; n + 1];
@@ -352,6 +384,8 @@ impl NeighborList {
         self.j = jv;
         self.pairs = pairs;
         self.hist = hist;
+        self.couples = vec![[0.0; 3]; roll_hist.len()];
+        self.roll_hist = roll_hist;
         self.reduced = reduced;
         self.shift = shift;
         self.rev_start = rev_start;

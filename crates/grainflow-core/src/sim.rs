@@ -70,6 +70,8 @@ pub struct Engine {
     pub nlist: NeighborList,
     /// Tangential history per particle and wall (`N * n_walls`).
     pub wall_hist: Vec<Hist>,
+    /// Rolling/twisting history per particle and wall (empty without couples).
+    pub wall_roll_hist: Vec<Hist>,
     /// Force on the particle from each wall, last evaluation (`N * n_walls`).
     pub wall_force: Vec<V3>,
     /// True once dt, lists and forces are set up.
@@ -85,6 +87,12 @@ pub struct Engine {
     /// the pair pass and read by the gather pass of the same step (scratch, not state).
     #[serde(skip)]
     row_sum: Vec<(V3, V3)>,
+    /// Per particle: sum of the rolling/twisting couples over its own row (scratch).
+    #[serde(skip)]
+    row_couple: Vec<V3>,
+    /// Scratch stand-ins for unused wall/couple arrays in the gather pass.
+    #[serde(skip)]
+    scratch: (Vec<Hist>, Vec<V3>, Vec<Hist>),
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -235,12 +243,15 @@ impl Engine {
             particles: ParticleSet::default(),
             nlist: NeighborList::default(),
             wall_hist: Vec::new(),
+            wall_roll_hist: Vec::new(),
             wall_force: Vec::new(),
             prepared: false,
             next_id: 1, // ids start at 1, as in LAMMPS data files
             pool: None,
             timers: [0.0; 6],
             row_sum: Vec::new(),
+            row_couple: Vec::new(),
+            scratch: Default::default(),
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -393,6 +404,10 @@ impl Engine {
             p.image.push(img);
         }
         self.wall_hist.resize(p.len() * nw, [0.0; 4]);
+        if self.table.iter().any(|l| l.has_couples()) {
+            self.wall_roll_hist.resize(p.len() * nw, [0.0; 4]);
+            self.nlist.with_couples = true;
+        }
         self.wall_force.resize(p.len() * nw, [0.0; 3]);
         self.next_id = self
             .next_id
@@ -659,7 +674,7 @@ impl Engine {
                 &self.domain,
                 &mut self.particles,
                 self.dimension,
-                &mut self.wall_hist,
+                &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
                 nw,
             );
             if nw > 0 {
@@ -742,7 +757,7 @@ impl Engine {
                 &self.domain,
                 &mut self.particles,
                 self.dimension,
-                &mut self.wall_hist,
+                &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
                 self.walls.len(),
             );
             lap(2, &mut self.timers);
@@ -798,13 +813,41 @@ impl Engine {
                 rest_h = hb;
                 first = last;
             }
+            // rolling/twisting: the same chunking of their per-pair arrays
+            let with_couples = nl.with_couples;
+            self.row_couple
+                .resize(if with_couples { n } else { 0 }, [0.0; 3]);
+            let mut cslices: Vec<Couples<'_>> = Vec::new();
+            {
+                let mut rest_r: &mut [Hist] = &mut nl.roll_hist;
+                let mut rest_c: &mut [V3] = &mut nl.couples;
+                let mut rest_rc: &mut [V3] = &mut self.row_couple;
+                let mut first = 0usize;
+                while first < n {
+                    let last = (first + CHUNK).min(n);
+                    if with_couples {
+                        let len = (row_start[last] - row_start[first]) as usize;
+                        let (ra, rb) = rest_r.split_at_mut(len);
+                        let (ca, cb) = rest_c.split_at_mut(len);
+                        let (rca, rcb) = rest_rc.split_at_mut(last - first);
+                        cslices.push(Some((ra, ca, rca)));
+                        rest_r = rb;
+                        rest_c = cb;
+                        rest_rc = rcb;
+                    } else {
+                        cslices.push(None);
+                    }
+                    first = last;
+                }
+            }
             let reduced = &nl.reduced;
             let shift = &nl.shift;
             let shifts = &nl.shifts;
             let slices: Vec<_> = slices
                 .into_iter()
                 .zip(self.row_sum.chunks_mut(CHUNK))
-                .map(|((f, a, h), r)| (f, a, h, r))
+                .zip(cslices)
+                .map(|(((f, a, h), r), c)| (f, a, h, r, c))
                 .collect();
             let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
             let material = &p.material[..];
@@ -852,7 +895,7 @@ impl Engine {
             };
             slices
                 .into_par_iter()
-                .for_each(|(first, chunk, hchunk, rsum)| f(&ctx, first, chunk, hchunk, rsum));
+                .for_each(|(first, chunk, hchunk, rsum, c)| f(&ctx, first, chunk, hchunk, rsum, c));
         }
     }
 
@@ -877,12 +920,30 @@ impl Engine {
             (&p.pos, &p.radius, &p.mass, &p.inertia, &p.material);
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         let wstride = nw.max(1);
-        let mut dummy_h = vec![[0.0; 4]; if nw == 0 { n } else { 0 }];
-        let mut dummy_f = vec![[0.0; 3]; if nw == 0 { n } else { 0 }];
+        // arrays that a run without walls or couples does not use still have to zip:
+        // persistent scratch stands in for them (no allocation per step)
+        let with_couples = nl.with_couples;
+        let row_couple = &self.row_couple;
+        let sh = &mut self.scratch;
+        sh.0.resize(if nw == 0 { n } else { 0 }, [0.0; 4]);
+        sh.1.resize(if nw == 0 { n } else { 0 }, [0.0; 3]);
+        sh.2.resize(
+            if with_couples && nw > 0 {
+                0
+            } else {
+                n * wstride
+            },
+            [0.0; 4],
+        );
         let (wh, wf) = if nw == 0 {
-            (&mut dummy_h[..], &mut dummy_f[..])
+            (&mut sh.0[..], &mut sh.1[..])
         } else {
             (&mut self.wall_hist[..], &mut self.wall_force[..])
+        };
+        let wrh = if with_couples && nw > 0 {
+            &mut self.wall_roll_hist[..]
+        } else {
+            &mut sh.2[..]
         };
         let bad = p
             .force
@@ -892,8 +953,9 @@ impl Engine {
             .zip(wf.par_chunks_mut(CHUNK * wstride))
             .zip(p.vel.par_chunks_mut(CHUNK))
             .zip(p.omega.par_chunks_mut(CHUNK))
+            .zip(wrh.par_chunks_mut(CHUNK * wstride))
             .enumerate()
-            .map(|(c, (((((fo, to), whc), wfc), vc), wc))| {
+            .map(|(c, ((((((fo, to), whc), wfc), vc), wc), wrc))| {
                 let o = c * CHUNK;
                 let mut bad = usize::MAX;
                 for k in 0..fo.len() {
@@ -910,6 +972,13 @@ impl Engine {
                     }
                     let ri = radius[i];
                     let mut t = scale(cs, -ri);
+                    if with_couples {
+                        t = add(t, row_couple[i]);
+                        let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
+                        for &q in &nl.rev_pair[rev] {
+                            t = sub(t, nl.couples[q as usize]);
+                        }
+                    }
                     // walls
                     for (w, wall) in walls.iter().enumerate() {
                         let slot = k * wstride + w;
@@ -918,6 +987,9 @@ impl Engine {
                         if delta <= 0.0 {
                             whc[slot] = [0.0; 4];
                             wfc[slot] = [0.0; 3];
+                            if with_couples {
+                                wrc[slot] = [0.0; 4];
+                            }
                             continue;
                         }
                         let nrm = wall.normal;
@@ -932,6 +1004,13 @@ impl Engine {
                         wfc[slot] = fw;
                         f = add(f, fw);
                         t = sub(t, scale(cross(nrm, cf.ft), ri));
+                        if with_couples {
+                            let mut hr = wrc[slot];
+                            t = add(t, contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt));
+                            if update_history {
+                                wrc[slot] = hr;
+                            }
+                        }
                     }
                     // body forces
                     let m = mass[i];
@@ -989,7 +1068,11 @@ struct PairCtx<'a> {
     reduced: &'a [[f64; 2]],
 }
 
-type PairChunkFn = fn(&PairCtx<'_>, usize, &mut [PairData], &mut [Hist], &mut [(V3, V3)]);
+/// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
+type Couples<'a> = Option<(&'a mut [Hist], &'a mut [V3], &'a mut [V3])>;
+
+type PairChunkFn =
+    fn(&PairCtx<'_>, usize, &mut [PairData], &mut [Hist], &mut [(V3, V3)], Couples<'_>);
 
 /// The pair pass over the rows `first..first + CHUNK`, for one combination of law kinds
 /// fixed at compile time (no dispatch per pair).
@@ -999,6 +1082,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     chunk: &mut [PairData],
     hchunk: &mut [Hist],
     rsum: &mut [(V3, V3)],
+    mut cpl: Couples<'_>,
 ) {
     let PairCtx {
         n,
@@ -1034,7 +1118,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             .zip(&reduced[s..e])
             .zip(chunk[s - base..e - base].iter_mut())
             .zip(hchunk[s - base..e - base].iter_mut());
-        for ((((&j, &sh), &[reff, meff]), pd), ph) in rows {
+        let mut msum = [0.0; 3];
+        for (idx, ((((&j, &sh), &[reff, meff]), pd), ph)) in rows.enumerate() {
+            let q = s - base + idx;
             let j = j as usize;
             debug_assert!(j < n);
             // SAFETY: list entries are slots of existing particles (< n),
@@ -1049,6 +1135,10 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             if r2 >= rs * rs {
                 *ph = [0.0; 4];
                 *pd = PairData::default();
+                if let Some((rh, cp, _)) = cpl.as_mut() {
+                    rh[q] = [0.0; 4];
+                    cp[q] = [0.0; 3];
+                }
                 continue;
             }
             // SAFETY: as above.
@@ -1075,7 +1165,19 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             pd.cross = cross(nrm, cf.ft);
             fsum = add(fsum, pd.force);
             csum = add(csum, pd.cross);
+            if let Some((rh, cp, _)) = cpl.as_mut() {
+                let mut hr = rh[q];
+                let m = contact::couple(law, nrm, sub(wi, wj), reff, cf.f_rep, &mut hr, dt);
+                if update_history {
+                    rh[q] = hr;
+                }
+                cp[q] = m;
+                msum = add(msum, m);
+            }
         }
         rsum[i - first] = (fsum, csum);
+        if let Some((_, _, rc)) = cpl.as_mut() {
+            rc[i - first] = msum;
+        }
     }
 }

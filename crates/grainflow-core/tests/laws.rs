@@ -1,5 +1,5 @@
 //! Force-overlap paths of the history-dependent normal laws.
-use grainflow_core::config::{NormalKind, TangentialKind};
+use grainflow_core::config::{NormalKind, RollingKind, TangentialKind, TwistingKind};
 use grainflow_core::contact::{evaluate, PairLaw};
 
 fn hysteretic(k1: f64, k2: f64, kc: f64) -> PairLaw {
@@ -17,6 +17,12 @@ fn hysteretic(k1: f64, k2: f64, kc: f64) -> PairLaw {
         kc,
         adh: 0.0,
         coh: 0.0,
+        rolling: RollingKind::None,
+        mu_r: 0.0,
+        k_r: 0.0,
+        twisting: TwistingKind::None,
+        mu_tw: 0.0,
+        k_tw: 0.0,
     }
 }
 
