@@ -269,3 +269,65 @@ def test_couples_conserve_angular_momentum_between_particles():
     l0 = ang_mom()
     sim.run_steps(2000)
     assert np.abs(ang_mom() - l0).max() < 1e-12 * np.abs(l0).max()
+
+
+def frozen_pair(gap0: float, v_apart: float = 0.0, **contact) -> Simulation:
+    """Two frozen spheres (they move at their given velocity, no force changes it), the
+    second receding at v_apart; forces on them are the law's, nothing else."""
+    sim = Simulation(3, (0, 0, 0), (0.02, 0.02, 0.02), dt=1e-6)
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.set_contact("hertz", restitution=0.5, **contact)
+    r = 1e-3
+    sim.add_particles(
+        r,
+        [[0.008, 0.01, 0.01], [0.008 + 2 * r + gap0, 0.01, 0.01]],
+        [[0, 0, 0], [v_apart, 0, 0]],
+        frozen=True,
+    )
+    return sim
+
+
+def rabinovich(s: float, rstar: float, gamma_cos: float, vol: float) -> float:
+    if s == 0:
+        return 4 * math.pi * rstar * gamma_cos
+    d = 0.5 * s * (-1 + math.sqrt(1 + vol / (math.pi * rstar * s * s)))
+    return 4 * math.pi * rstar * gamma_cos / (1 + s / (2 * d))
+
+
+def test_capillary_bridge_forms_on_contact_follows_rabinovich_and_ruptures():
+    """Rabinovich et al. (2005) force while stretched, rupture at (1 + theta/2) V^(1/3)
+    (Lian et al. 1993); a pair that never touched has no bridge."""
+    gamma, theta, vol = 0.0725, 20.0, 1e-12  # water, seed 004
+    th = math.radians(theta)
+    s_rupt = (1 + th / 2) * vol ** (1 / 3)
+    v = 0.1
+    sim = frozen_pair(
+        -1e-6, v_apart=v, surface_tension=gamma, contact_angle=theta, bridge_volume=vol
+    )
+    sim.prepare()
+    seen = []
+    for _ in range(200):
+        sim.run_steps(10)
+        x = sim.positions
+        s = float(np.linalg.norm(x[1] - x[0]) - 2e-3)
+        f = sim.array("force")[0, 0]  # pull on sphere 0 towards sphere 1 (+x)
+        seen.append((s, f))
+    rstar = 0.5e-3
+    for s, f in seen:
+        if 0 < s < 0.95 * s_rupt:
+            assert f == pytest.approx(rabinovich(s, rstar, gamma * math.cos(th), vol), rel=1e-9)
+        if s > 1.05 * s_rupt:
+            assert f == 0.0
+    assert max(s for s, _ in seen) > 1.05 * s_rupt
+    never = frozen_pair(0.5 * s_rupt, surface_tension=gamma, contact_angle=theta, bridge_volume=vol)
+    never.run_steps(5)
+    assert never.array("force")[0, 0] == 0.0
+
+
+def test_van_der_waals_force_hamaker():
+    """F = A R* / (6 s^2) between spheres (Hamaker 1937), zero beyond the cut-off."""
+    a, cut = 1e-19, 1e-6
+    for gap, expected in ((1e-7, a * 0.5e-3 / (6 * 1e-14)), (2e-6, 0.0)):
+        sim = frozen_pair(gap, hamaker_constant=a, vdw_cutoff=cut)
+        sim.run_steps(1)
+        assert sim.array("force")[0, 0] == pytest.approx(expected, rel=1e-9, abs=1e-30)

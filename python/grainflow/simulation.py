@@ -191,6 +191,12 @@ class Simulation:
         adhesive_stiffness: float | None = None,
         surface_energy: float | None = None,
         cohesion_force: float | None = None,
+        surface_tension: float | None = None,
+        contact_angle: float | None = None,
+        bridge_volume: float | None = None,
+        hamaker_constant: float | None = None,
+        vdw_min_separation: float | None = None,
+        vdw_cutoff: float | None = None,
         rolling: str = "none",
         rolling_friction: float = 0.0,
         rolling_stiffness: float | None = None,
@@ -208,6 +214,10 @@ class Simulation:
         k2 in N/m, optional adhesive_stiffness kc; e = sqrt(k1/k2) without adhesion) and
         "dmt" (Hertz minus the pull-off force 4 pi gamma R*; surface_energy gamma J/m^2).
         cohesion_force (N) pulls every touching pair together, with any normal law.
+        Capillary bridges (bridge_volume m^3, surface_tension N/m, contact_angle degrees)
+        form at contact and pull until the rupture separation (1 + theta/2) V^(1/3);
+        van der Waals (hamaker_constant J, vdw_min_separation m, vdw_cutoff m) acts out to
+        its cut-off.
         rolling: "none", "constant" (couple -mu_r R* F_n along the rolling velocity) or
         "spring" (rolling_stiffness k_r N m/rad, capped at mu_r R* F_n); twisting: "none"
         or "spring" (twisting_stiffness k_tw N m/rad, capped at mu_tw R* F_n).
@@ -233,6 +243,12 @@ class Simulation:
                 "contact.twisting", twisting, f"must be one of {', '.join(TWISTING_LAWS)}"
             )
         self.contact = {
+            "surface_tension": surface_tension,
+            "contact_angle": contact_angle,
+            "bridge_volume": bridge_volume,
+            "hamaker_constant": hamaker_constant,
+            "vdw_min_separation": vdw_min_separation,
+            "vdw_cutoff": vdw_cutoff,
             "rolling": rolling,
             "rolling_friction": float(rolling_friction),
             "rolling_stiffness": rolling_stiffness,

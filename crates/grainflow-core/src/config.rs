@@ -118,6 +118,25 @@ pub struct ContactConfig {
     /// Constant cohesive force (N) pulling touching particles together, any normal law.
     #[serde(default)]
     pub cohesion_force: Option<f64>,
+    /// Capillary bridges: surface tension of the liquid (N/m); bridges are on when
+    /// `bridge_volume` is given.
+    #[serde(default)]
+    pub surface_tension: Option<f64>,
+    /// Capillary bridges: contact angle (degrees), default 0.
+    #[serde(default)]
+    pub contact_angle: Option<f64>,
+    /// Capillary bridges: liquid volume of one bridge (m^3).
+    #[serde(default)]
+    pub bridge_volume: Option<f64>,
+    /// van der Waals: Hamaker constant (J); on when given.
+    #[serde(default)]
+    pub hamaker_constant: Option<f64>,
+    /// van der Waals: minimum separation s_min (m), default 0.4 nm.
+    #[serde(default)]
+    pub vdw_min_separation: Option<f64>,
+    /// van der Waals: cut-off separation (m), required with a Hamaker constant.
+    #[serde(default)]
+    pub vdw_cutoff: Option<f64>,
     /// Rolling resistance law.
     #[serde(default)]
     pub rolling: RollingKind,

@@ -52,13 +52,66 @@ pub struct PairLaw {
     pub mu_tw: f64,
     /// Twisting stiffness (N m/rad).
     pub k_tw: f64,
+    /// Capillary: gamma cos(theta) (N/m); 0 = no bridges.
+    pub cap_gc: f64,
+    /// Capillary: bridge volume (m^3).
+    pub cap_v: f64,
+    /// Capillary: rupture separation (1 + theta/2) V^(1/3) (Lian et al. 1993) (m).
+    pub cap_rupt: f64,
+    /// van der Waals: Hamaker constant (J); 0 = off.
+    pub ham: f64,
+    /// van der Waals: minimum separation (m).
+    pub vdw_smin: f64,
+    /// van der Waals: cut-off separation (m).
+    pub vdw_cut: f64,
 }
 
 impl PairLaw {
+    /// How far beyond contact (surface separation, m) the law still acts.
+    pub fn range(&self) -> f64 {
+        let c = if self.cap_gc > 0.0 {
+            self.cap_rupt
+        } else {
+            0.0
+        };
+        let v = if self.ham > 0.0 { self.vdw_cut } else { 0.0 };
+        c.max(v)
+    }
+
     /// True when the law exerts rolling or twisting couples.
     pub fn has_couples(&self) -> bool {
         self.rolling != RollingKind::None || self.twisting != TwistingKind::None
     }
+}
+
+/// Attraction (N, positive = pulling together) at surface separation `s >= 0` (in
+/// contact: 0): capillary bridge if `bridge` (formed at an earlier contact, not yet
+/// ruptured) and van der Waals. Returns the force and whether the bridge still holds.
+///
+/// Capillary force, Rabinovich et al. (2005), with the Derjaguin radius R*:
+/// F = 4 pi R* gamma cos(theta) / (1 + s / (2 d)), d = (s/2) (-1 + sqrt(1 + V/(pi R* s^2))).
+/// van der Waals: F = A R* / (6 max(s, s_min)^2) for s < cut-off.
+#[inline]
+pub fn attraction(law: &PairLaw, s: f64, r_eff: f64, bridge: bool) -> (f64, bool) {
+    let mut f = 0.0;
+    let mut holds = false;
+    if law.cap_gc > 0.0 && bridge && s < law.cap_rupt {
+        holds = true;
+        let f0 = 4.0 * std::f64::consts::PI * r_eff * law.cap_gc;
+        f += if s > 0.0 {
+            let d = 0.5
+                * s
+                * (-1.0 + (1.0 + law.cap_v / (std::f64::consts::PI * r_eff * s * s)).sqrt());
+            f0 / (1.0 + s / (2.0 * d))
+        } else {
+            f0
+        };
+    }
+    if law.ham > 0.0 && s < law.vdw_cut {
+        let ss = s.max(law.vdw_smin);
+        f += law.ham * r_eff / (6.0 * ss * ss);
+    }
+    (f, holds)
 }
 
 /// Rolling and twisting couple on i (on j it is the opposite), updating `h`:
@@ -320,6 +373,53 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
         (_, Some(k)) => check_positive("contact.rolling_stiffness", k)?,
         _ => 0.0,
     };
+    let (mut cap_gc, mut cap_v, mut cap_rupt) = (0.0, 0.0, 0.0);
+    if let Some(v) = c.bridge_volume {
+        cap_v = check_positive("contact.bridge_volume", v)?;
+        let g = need(
+            "surface_tension",
+            c.surface_tension,
+            "capillary bridges need surface_tension (N/m)",
+        )?;
+        let theta_deg = c.contact_angle.unwrap_or(0.0);
+        if !(0.0..90.0).contains(&theta_deg) {
+            return Err(Error::invalid(
+                "contact.contact_angle",
+                theta_deg,
+                "must be in [0, 90) degrees",
+            ));
+        }
+        let th = theta_deg.to_radians();
+        cap_gc = g * th.cos();
+        cap_rupt = (1.0 + 0.5 * th) * v.cbrt();
+        if c.normal == NormalKind::Hysteretic {
+            return Err(Error::invalid(
+                "contact.bridge_volume",
+                v,
+                "capillary bridges with the hysteretic law are not supported yet (both keep per-contact state in the same slot)",
+            ));
+        }
+    }
+    let (mut ham, mut vdw_smin, mut vdw_cut) = (0.0, 0.0, 0.0);
+    if let Some(a) = c.hamaker_constant {
+        ham = check_positive("contact.hamaker_constant", a)?;
+        vdw_smin = check_positive(
+            "contact.vdw_min_separation",
+            c.vdw_min_separation.unwrap_or(4e-10),
+        )?;
+        vdw_cut = need(
+            "vdw_cutoff",
+            c.vdw_cutoff,
+            "van der Waals needs vdw_cutoff (m): the separation beyond which it is cut",
+        )?;
+        if vdw_cut <= vdw_smin {
+            return Err(Error::invalid(
+                "contact.vdw_cutoff",
+                vdw_cut,
+                format!("must exceed vdw_min_separation = {vdw_smin}"),
+            ));
+        }
+    }
     let mu_tw = check_nonneg("contact.twisting_friction", c.twisting_friction)?;
     let k_tw = match (c.twisting, c.twisting_stiffness) {
         (TwistingKind::Spring, None) => {
@@ -430,6 +530,12 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 twisting: c.twisting,
                 mu_tw,
                 k_tw,
+                cap_gc,
+                cap_v,
+                cap_rupt,
+                ham,
+                vdw_smin,
+                vdw_cut,
             });
         }
     }

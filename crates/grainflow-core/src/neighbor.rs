@@ -24,6 +24,11 @@ pub struct PairData {
 pub struct NeighborList {
     /// Skin (m).
     pub skin: f64,
+    /// Extra reach (m): the largest separation at which a law still acts (capillary
+    /// rupture distance, van der Waals cut-off); pairs are listed out to
+    /// R_i + R_j + reach + skin.
+    #[serde(default)]
+    pub reach: f64,
     /// Row starts, length N + 1.
     pub row_start: Vec<u32>,
     /// Neighbour slot of each pair (j > i).
@@ -189,7 +194,7 @@ impl NeighborList {
             })
             .collect();
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
-        let cutoff = 2.0 * rmax + self.skin;
+        let cutoff = 2.0 * rmax + self.skin + self.reach;
         let grid = Grid::new(domain, p, cutoff, dimension);
         let ncell = grid.n[0] * grid.n[1] * grid.n[2];
         // spatial sort: stable counting sort by cell index
@@ -231,7 +236,7 @@ impl NeighborList {
         // candidate pairs per row (slots are now in cell order)
         let pos = &p.pos;
         let rad = &p.radius;
-        let skin = self.skin;
+        let skin = self.skin + self.reach;
         let rows: Vec<Vec<u32>> = (0..n)
             .into_par_iter()
             .map_init(Vec::new, |nb, i| {

@@ -603,14 +603,16 @@ impl Engine {
         let skin = self.config.skin.unwrap_or(0.2 * rmin.min(rmax));
         self.nlist.skin = skin;
         for a in 0..self.dimension as usize {
-            if self.domain.periodic[a] && self.domain.len[a] < 2.0 * (2.0 * rmax + skin) {
+            let reach = self.table.iter().map(|l| l.range()).fold(0.0, f64::max);
+            self.nlist.reach = reach;
+            if self.domain.periodic[a] && self.domain.len[a] < 2.0 * (2.0 * rmax + skin + reach) {
                 return Err(Error::invalid(
                     format!("domain.hi[{a}]"),
                     self.domain.hi[a],
                     format!(
                         "periodic length {} is shorter than twice the neighbour cutoff {}",
                         self.domain.len[a],
-                        2.0 * rmax + skin
+                        2.0 * rmax + skin + reach
                     ),
                 ));
             }
@@ -868,6 +870,7 @@ impl Engine {
                 shift,
                 shifts,
                 reduced,
+                reach: nl.reach,
             };
             macro_rules! pick {
                 ($nk:expr, $tk:expr) => {
@@ -923,6 +926,7 @@ impl Engine {
         // arrays that a run without walls or couples does not use still have to zip:
         // persistent scratch stands in for them (no allocation per step)
         let with_couples = nl.with_couples;
+        let reach = nl.reach;
         let row_couple = &self.row_couple;
         let sh = &mut self.scratch;
         sh.0.resize(if nw == 0 { n } else { 0 }, [0.0; 4]);
@@ -984,19 +988,36 @@ impl Engine {
                         let slot = k * wstride + w;
                         let dist = wall.distance(pos[i]);
                         let delta = ri - dist;
+                        let nrm = wall.normal;
+                        let law = &table[material[i] as usize * nm + wall.material as usize];
                         if delta <= 0.0 {
-                            whc[slot] = [0.0; 4];
-                            wfc[slot] = [0.0; 3];
+                            let mut fw = [0.0; 3];
+                            let mut flag = 0.0;
+                            if reach > 0.0 && -delta < reach {
+                                let (fa, holds) =
+                                    contact::attraction(law, -delta, ri, whc[slot][3] > 0.0);
+                                fw = scale(nrm, -fa);
+                                flag = if holds { 1.0 } else { 0.0 };
+                            }
+                            whc[slot] = [0.0, 0.0, 0.0, flag];
+                            wfc[slot] = fw;
+                            f = add(f, fw);
                             if with_couples {
                                 wrc[slot] = [0.0; 4];
                             }
                             continue;
                         }
-                        let nrm = wall.normal;
                         let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
-                        let law = &table[material[i] as usize * nm + wall.material as usize];
                         let mut h = whc[slot];
-                        let cf = contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt);
+                        let mut cf =
+                            contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt);
+                        if reach > 0.0 {
+                            let (fa, holds) = contact::attraction(law, 0.0, ri, true);
+                            cf.fn_mag -= fa;
+                            if holds {
+                                h[3] = 1.0;
+                            }
+                        }
                         if update_history {
                             whc[slot] = h;
                         }
@@ -1066,6 +1087,7 @@ struct PairCtx<'a> {
     shift: &'a [u8],
     shifts: &'a [V3],
     reduced: &'a [[f64; 2]],
+    reach: f64,
 }
 
 /// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
@@ -1100,6 +1122,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         shift,
         shifts,
         reduced,
+        reach,
     } = *ctx;
     let last = (first + CHUNK).min(n);
     let base = row_start[first] as usize;
@@ -1132,7 +1155,8 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             }
             let r2 = norm2(dx);
             let rs = ri + rj;
-            if r2 >= rs * rs {
+            let rr = rs + reach;
+            if r2 >= rr * rr {
                 *ph = [0.0; 4];
                 *pd = PairData::default();
                 if let Some((rh, cp, _)) = cpl.as_mut() {
@@ -1152,12 +1176,34 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let r = r2.sqrt();
             let nrm = scale(dx, 1.0 / r);
             let delta = rs - r;
+            let law = &laws[matj];
+            if delta <= 0.0 {
+                // apart but within reach: capillary bridge (if formed) and van der Waals
+                let (fa, holds) = contact::attraction(law, -delta, reff, ph[3] > 0.0);
+                *ph = [0.0, 0.0, 0.0, if holds { 1.0 } else { 0.0 }];
+                pd.force = scale(nrm, -fa);
+                pd.cross = [0.0; 3];
+                fsum = add(fsum, pd.force);
+                if let Some((rh, cp, _)) = cpl.as_mut() {
+                    rh[q] = [0.0; 4];
+                    cp[q] = [0.0; 3];
+                }
+                continue;
+            }
             // relative velocity of the contact points
             let wsum = add(scale(wi, ri), scale(wj, rj));
             let vrel = sub(sub(vi, vj), cross(wsum, nrm));
-            let law = &laws[matj];
             let mut h = *ph;
-            let cf = contact::evaluate_k::<NK, TK>(law, delta, nrm, vrel, meff, reff, &mut h, dt);
+            let mut cf =
+                contact::evaluate_k::<NK, TK>(law, delta, nrm, vrel, meff, reff, &mut h, dt);
+            if reach > 0.0 {
+                // in contact: the bridge forms (or holds), van der Waals at s_min
+                let (fa, holds) = contact::attraction(law, 0.0, reff, true);
+                cf.fn_mag -= fa;
+                if holds {
+                    h[3] = 1.0;
+                }
+            }
             if update_history {
                 *ph = h;
             }

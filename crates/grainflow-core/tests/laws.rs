@@ -23,6 +23,12 @@ fn hysteretic(k1: f64, k2: f64, kc: f64) -> PairLaw {
         twisting: TwistingKind::None,
         mu_tw: 0.0,
         k_tw: 0.0,
+        cap_gc: 0.0,
+        cap_v: 0.0,
+        cap_rupt: 0.0,
+        ham: 0.0,
+        vdw_smin: 0.0,
+        vdw_cut: 0.0,
     }
 }
 
