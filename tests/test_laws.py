@@ -331,3 +331,28 @@ def test_van_der_waals_force_hamaker():
         sim = frozen_pair(gap, hamaker_constant=a, vdw_cutoff=cut)
         sim.run_steps(1)
         assert sim.array("force")[0, 0] == pytest.approx(expected, rel=1e-9, abs=1e-30)
+
+
+def test_jkr_pull_off_force_and_separation_overlap():
+    """JKR (Johnson, Kendall & Roberts 1971), w = 2 gamma: pulled away slowly under
+    displacement control, the force passes its minimum -(3/2) pi w R* and the neck
+    breaks at delta_c = -(3/4) (pi^2 w^2 R* / E*^2)^(1/3)."""
+    gamma, r = 0.05, 1e-3
+    sim = Simulation(3, (0, 0, -0.01), (0.02, 0.02, 0.02), (True, True, False), dt=1e-7)
+    sim.add_material("m", 2500.0, 1e7, 0.3)
+    sim.set_contact("jkr", surface_energy=gamma)  # no damping: the static JKR curve
+    sim.add_wall([0, 0, 0], [0, 0, 1], "m")
+    sim.add_particles(r, [[0.01, 0.01, r - 2e-6]], [[0, 0, 0.01]], frozen=True)
+    sim.prepare()
+    w = 2 * gamma
+    estar = 1e7 / (2 * (1 - 0.09))
+    d_c = -0.75 * (math.pi**2 * w**2 * r / estar**2) ** (1 / 3)
+    path = []
+    for _ in range(4000):
+        sim.run_steps(1)
+        path.append((r - sim.positions[0, 2], sim.array("force")[0, 2]))
+    path = np.array(path)
+    assert path[:, 1].min() == pytest.approx(-1.5 * math.pi * w * r, rel=1e-3)
+    attached = path[path[:, 1] != 0.0]
+    assert attached[:, 0].min() == pytest.approx(d_c, rel=5e-3)
+    assert path[-1, 0] < 1.2 * d_c and path[-1, 1] == 0.0

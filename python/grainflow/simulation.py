@@ -22,7 +22,7 @@ import numpy as np
 from grainflow import _core
 from grainflow.errors import ScenarioError
 
-NORMAL_LAWS = ("linear", "hertz", "kuwabara_kono", "hysteretic", "dmt")
+NORMAL_LAWS = ("linear", "hertz", "kuwabara_kono", "hysteretic", "dmt", "jkr")
 TANGENTIAL_LAWS = ("none", "kinetic", "linear_history", "mindlin")
 ROLLING_LAWS = ("none", "constant", "spring")
 TWISTING_LAWS = ("none", "spring")

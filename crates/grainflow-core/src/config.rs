@@ -46,6 +46,9 @@ pub enum NormalKind {
     Hysteretic,
     /// DMT adhesive Hertz contact: F = k_h sqrt(R* delta) delta - 4 pi gamma R*.
     Dmt,
+    /// JKR adhesive elastic contact (Johnson, Kendall & Roberts 1971), work of adhesion
+    /// w = 2 gamma; acts beyond contact until the overlap falls below delta_c < 0.
+    Jkr,
 }
 
 /// Tangential force law.

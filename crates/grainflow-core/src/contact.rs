@@ -64,6 +64,8 @@ pub struct PairLaw {
     pub vdw_smin: f64,
     /// van der Waals: cut-off separation (m).
     pub vdw_cut: f64,
+    /// JKR: work of adhesion w = 2 gamma (J/m^2).
+    pub jkr_w: f64,
 }
 
 impl PairLaw {
@@ -76,6 +78,17 @@ impl PairLaw {
         };
         let v = if self.ham > 0.0 { self.vdw_cut } else { 0.0 };
         c.max(v)
+    }
+
+    /// [`PairLaw::range`] including the JKR separation overlap |delta_c| for radii up
+    /// to `r_max` (|delta_c| grows with R*).
+    pub fn range_for(&self, r_max: f64) -> f64 {
+        let j = if self.normal == NormalKind::Jkr {
+            -jkr_delta_c(0.75 * self.kn, self.jkr_w, r_max)
+        } else {
+            0.0
+        };
+        self.range().max(j)
     }
 
     /// True when the law exerts rolling or twisting couples.
@@ -112,6 +125,45 @@ pub fn attraction(law: &PairLaw, s: f64, r_eff: f64, bridge: bool) -> (f64, bool
         f += law.ham * r_eff / (6.0 * ss * ss);
     }
     (f, holds)
+}
+
+/// JKR overlap as a function of the contact radius: delta = a^2/R - sqrt(2 pi w a / E*).
+#[inline]
+fn jkr_delta(a: f64, estar: f64, w: f64, r: f64) -> f64 {
+    a * a / r - (2.0 * std::f64::consts::PI * w * a / estar).sqrt()
+}
+
+/// The contact radius where delta(a) is smallest, a_c = (pi w R^2 / (8 E*))^(1/3).
+#[inline]
+fn jkr_a_c(estar: f64, w: f64, r: f64) -> f64 {
+    (std::f64::consts::PI * w * r * r / (8.0 * estar)).cbrt()
+}
+
+/// The (negative) overlap at which a JKR contact breaks under displacement control.
+pub fn jkr_delta_c(estar: f64, w: f64, r: f64) -> f64 {
+    jkr_delta(jkr_a_c(estar, w, r), estar, w, r)
+}
+
+/// JKR force (positive = repulsive) at overlap `delta >= delta_c` on the stable branch
+/// a >= a_c: F = 4 E* a^3 / (3 R) - sqrt(8 pi w E* a^3), with a solved by Newton's method.
+/// Returns (F, Hertz part 4 E* a^3 / (3 R)).
+pub fn jkr_force(estar: f64, w: f64, r: f64, delta: f64) -> (f64, f64) {
+    let ac = jkr_a_c(estar, w, r);
+    let mut a = (r * delta.max(0.0)).sqrt().max(ac) * 1.5 + ac;
+    for _ in 0..50 {
+        let f = jkr_delta(a, estar, w, r) - delta;
+        let df = 2.0 * a / r - 0.5 * (2.0 * std::f64::consts::PI * w / (estar * a)).sqrt();
+        let step = f / df;
+        a = (a - step).max(ac);
+        if step.abs() <= 1e-14 * a {
+            break;
+        }
+    }
+    let hz = 4.0 * estar * a * a * a / (3.0 * r);
+    (
+        hz - (8.0 * std::f64::consts::PI * w * estar * a * a * a).sqrt(),
+        hz,
+    )
 }
 
 /// Rolling and twisting couple on i (on j it is the opposite), updating `h`:
@@ -351,6 +403,13 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 ));
             }
         }
+        NormalKind::Jkr => {
+            gamma = need(
+                "surface_energy",
+                c.surface_energy,
+                "jkr needs the surface energy gamma (J/m^2); work of adhesion w = 2 gamma",
+            )?;
+        }
         NormalKind::Dmt => {
             gamma = need(
                 "surface_energy",
@@ -392,11 +451,11 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
         let th = theta_deg.to_radians();
         cap_gc = g * th.cos();
         cap_rupt = (1.0 + 0.5 * th) * v.cbrt();
-        if c.normal == NormalKind::Hysteretic {
+        if matches!(c.normal, NormalKind::Hysteretic | NormalKind::Jkr) {
             return Err(Error::invalid(
                 "contact.bridge_volume",
                 v,
-                "capillary bridges with the hysteretic law are not supported yet (both keep per-contact state in the same slot)",
+                "capillary bridges with the hysteretic or JKR law are not supported yet (both keep per-contact state in the same slot)",
             ));
         }
     }
@@ -479,7 +538,7 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                         None => (k, c.damping.unwrap_or(0.0), 0.0),
                     }
                 }
-                NormalKind::Hertz | NormalKind::Dmt => {
+                NormalKind::Hertz | NormalKind::Dmt | NormalKind::Jkr => {
                     let k = c.stiffness.unwrap_or(4.0 / 3.0 * estar);
                     match e {
                         Some(e) => (k, 0.0, hertz_alpha_for_restitution(e)),
@@ -536,6 +595,11 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 ham,
                 vdw_smin,
                 vdw_cut,
+                jkr_w: if c.normal == NormalKind::Jkr {
+                    2.0 * gamma
+                } else {
+                    0.0
+                },
             });
         }
     }
@@ -595,6 +659,7 @@ pub fn evaluate(
         NormalKind::KuwabaraKono => go!(NK_KK),
         NormalKind::Hysteretic => go!(NK_HYST),
         NormalKind::Dmt => go!(NK_DMT),
+        NormalKind::Jkr => go!(NK_JKR),
     }
 }
 
@@ -608,6 +673,8 @@ pub const NK_KK: u8 = 2;
 pub const NK_HYST: u8 = 3;
 /// Compile-time code of [`NormalKind::Dmt`].
 pub const NK_DMT: u8 = 4;
+/// Compile-time code of [`NormalKind::Jkr`].
+pub const NK_JKR: u8 = 5;
 /// Compile-time code of [`TangentialKind::None`].
 pub const TK_NONE: u8 = 0;
 /// Compile-time code of [`TangentialKind::Kinetic`].
@@ -625,6 +692,7 @@ pub fn kind_codes(law: &PairLaw) -> (u8, u8) {
         NormalKind::KuwabaraKono => NK_KK,
         NormalKind::Hysteretic => NK_HYST,
         NormalKind::Dmt => NK_DMT,
+        NormalKind::Jkr => NK_JKR,
     };
     let tk = match law.tangential {
         TangentialKind::None => TK_NONE,
@@ -670,6 +738,18 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
         NK_KK => {
             let ks = law.kn * sq;
             ((ks * delta - law.kk * sq * vn).max(0.0), 0.0)
+        }
+        NK_JKR => {
+            // in contact (the flag hist[3] is set by the caller's beyond-contact branch)
+            hist[3] = 1.0;
+            let (f, hz) = jkr_force(0.75 * law.kn, law.jkr_w, r_eff, delta);
+            let ks = law.kn * sq;
+            let mut c = law.cn_abs * m_eff * sq;
+            if law.cn_rel != 0.0 {
+                c += law.cn_rel * (m_eff * ks).sqrt();
+            }
+            // repulsive part: the Hertz-like term with damping; adhesion the rest
+            ((hz - c * vn).max(0.0), hz - f)
         }
         _ => {
             // hysteretic (Luding 2008): loading k1, unloading/reloading k2 from the
@@ -751,7 +831,7 @@ pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: Hist) -> f64 
     let sq = (r_eff * delta).sqrt();
     let en = match law.normal {
         NormalKind::Linear => 0.5 * law.kn * delta * delta,
-        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt => {
+        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt | NormalKind::Jkr => {
             0.4 * law.kn * sq * delta * delta
         }
         NormalKind::Hysteretic => {
@@ -787,7 +867,7 @@ pub fn contact_time(law: &PairLaw, m_eff: f64, r_eff: f64, v: f64) -> f64 {
                 std::f64::consts::PI / w0.sqrt()
             }
         }
-        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt => {
+        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt | NormalKind::Jkr => {
             // F = K delta^{3/2}, K = k_h sqrt(R*): delta_max = (5 m* v^2 / (4 K))^{2/5},
             // t_c = 2.9432 delta_max / v.
             let k = law.kn * r_eff.sqrt();

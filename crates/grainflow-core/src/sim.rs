@@ -532,7 +532,10 @@ impl Engine {
                 let v = if vref.is_nan() {
                     // Hertz: v such that delta_max = 0.01 min radius
                     match law.normal {
-                        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt => {
+                        NormalKind::Hertz
+                        | NormalKind::KuwabaraKono
+                        | NormalKind::Dmt
+                        | NormalKind::Jkr => {
                             let k = law.kn * reff.sqrt();
                             let d: f64 = 0.01 * min_r;
                             (0.8 * k * d.powf(2.5) / meff).sqrt()
@@ -603,7 +606,11 @@ impl Engine {
         let skin = self.config.skin.unwrap_or(0.2 * rmin.min(rmax));
         self.nlist.skin = skin;
         for a in 0..self.dimension as usize {
-            let reach = self.table.iter().map(|l| l.range()).fold(0.0, f64::max);
+            let reach = self
+                .table
+                .iter()
+                .map(|l| l.range_for(rmax))
+                .fold(0.0, f64::max);
             self.nlist.reach = reach;
             if self.domain.periodic[a] && self.domain.len[a] < 2.0 * (2.0 * rmax + skin + reach) {
                 return Err(Error::invalid(
@@ -877,7 +884,7 @@ impl Engine {
                     pair_chunk::<{ $nk }, { $tk }> as PairChunkFn
                 };
             }
-            use contact::{NK_DMT, NK_HERTZ, NK_HYST, NK_KK, NK_LINEAR};
+            use contact::{NK_DMT, NK_HERTZ, NK_HYST, NK_JKR, NK_KK, NK_LINEAR};
             use contact::{TK_KINETIC, TK_LINEAR, TK_MINDLIN, TK_NONE};
             macro_rules! by_tk {
                 ($nk:expr) => {
@@ -894,7 +901,8 @@ impl Engine {
                 NK_HERTZ => by_tk!(NK_HERTZ),
                 NK_KK => by_tk!(NK_KK),
                 NK_HYST => by_tk!(NK_HYST),
-                _ => by_tk!(NK_DMT),
+                NK_DMT => by_tk!(NK_DMT),
+                _ => by_tk!(NK_JKR),
             };
             slices
                 .into_par_iter()
@@ -994,8 +1002,17 @@ impl Engine {
                             let mut fw = [0.0; 3];
                             let mut flag = 0.0;
                             if reach > 0.0 && -delta < reach {
-                                let (fa, holds) =
+                                let (mut fa, mut holds) =
                                     contact::attraction(law, -delta, ri, whc[slot][3] > 0.0);
+                                if law.normal == crate::config::NormalKind::Jkr
+                                    && whc[slot][3] > 0.0
+                                {
+                                    let estar = 0.75 * law.kn;
+                                    if delta > contact::jkr_delta_c(estar, law.jkr_w, ri) {
+                                        fa -= contact::jkr_force(estar, law.jkr_w, ri, delta).0;
+                                        holds = true;
+                                    }
+                                }
                                 fw = scale(nrm, -fa);
                                 flag = if holds { 1.0 } else { 0.0 };
                             }
@@ -1178,8 +1195,16 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let delta = rs - r;
             let law = &laws[matj];
             if delta <= 0.0 {
-                // apart but within reach: capillary bridge (if formed) and van der Waals
-                let (fa, holds) = contact::attraction(law, -delta, reff, ph[3] > 0.0);
+                // apart but within reach: capillary bridge (if formed), van der Waals,
+                // a JKR neck (if the contact formed and delta > delta_c)
+                let (mut fa, mut holds) = contact::attraction(law, -delta, reff, ph[3] > 0.0);
+                if NK == contact::NK_JKR && ph[3] > 0.0 {
+                    let estar = 0.75 * law.kn;
+                    if delta > contact::jkr_delta_c(estar, law.jkr_w, reff) {
+                        fa -= contact::jkr_force(estar, law.jkr_w, reff, delta).0;
+                        holds = true;
+                    }
+                }
                 *ph = [0.0, 0.0, 0.0, if holds { 1.0 } else { 0.0 }];
                 pd.force = scale(nrm, -fa);
                 pd.cross = [0.0; 3];

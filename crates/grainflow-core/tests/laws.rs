@@ -29,6 +29,7 @@ fn hysteretic(k1: f64, k2: f64, kc: f64) -> PairLaw {
         ham: 0.0,
         vdw_smin: 0.0,
         vdw_cut: 0.0,
+        jkr_w: 0.0,
     }
 }
 
