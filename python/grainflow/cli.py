@@ -1,4 +1,4 @@
-"""The ``grainflow`` command line: run, resume, info.
+"""The ``grainflow`` command line: run, resume, info, verify, models.
 
 Bad input exits with code 2 and a one-line error naming the key, the value and why.
 """
@@ -28,6 +28,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-progress", action="store_true")
     i = sub.add_parser("info", help="summarise a run file (run.h5)")
     i.add_argument("run", type=Path)
+    v = sub.add_parser("verify", help="run the contact-law verification suite (docs/verify.md)")
+    v.add_argument("--quick", action="store_true", help="fewer cases, coarser steps (< 1 min)")
+    v.add_argument("--json", type=Path, default=None, help="write the rows as JSON to FILE")
+    v.add_argument("--plots", type=Path, default=None, help="one PNG per test into DIR")
+    sub.add_parser("models", help="list the contact laws and their parameters")
     return p
 
 
@@ -52,6 +57,27 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 resume(args.checkpoint, threads=args.threads, progress=not args.no_progress).text()
             )
+        elif args.command == "verify":
+            import time
+
+            from grainflow.verify import format_table, run_suite, write_json
+
+            t0 = time.perf_counter()
+            rows = run_suite(
+                quick=args.quick,
+                plots=args.plots,
+                progress=lambda name, sec: print(f"{name}: {sec:.1f} s", file=sys.stderr),
+            )
+            print(format_table(rows))
+            print(f"wall-clock time: {time.perf_counter() - t0:.1f} s")
+            if args.json is not None:
+                write_json(rows, args.json)
+            if not all(r.passed for r in rows):
+                return 1
+        elif args.command == "models":
+            from grainflow.models import format_models
+
+            print(format_models())
         else:
             from grainflow.io.h5md import summarize
 

@@ -152,8 +152,7 @@ MODELS: tuple[Law, ...] = (
     Law(
         "tangential",
         "mindlin",
-        "F_t = -k_t0 sqrt(R* delta) xi - gamma_t m* sqrt(R* delta) v_t, "
-        "|F_t| <= mu max(F_n, 0)",
+        "F_t = -k_t0 sqrt(R* delta) xi - gamma_t m* sqrt(R* delta) v_t, |F_t| <= mu max(F_n, 0)",
         (
             Param(
                 "tangential_stiffness",
