@@ -356,3 +356,34 @@ def test_jkr_pull_off_force_and_separation_overlap():
     attached = path[path[:, 1] != 0.0]
     assert attached[:, 0].min() == pytest.approx(d_c, rel=5e-3)
     assert path[-1, 0] < 1.2 * d_c and path[-1, 1] == 0.0
+
+
+def test_fractional_law_order_one_is_the_sqrt_delta_dashpot():
+    """alpha = 1: the L1 Caputo derivative is the backward difference of the overlap, so
+    the law is F = K delta^{3/2} + c_f sqrt(delta) d(delta)/dt, the Kuwabara-Kono form
+    with (3/2) A k_h sqrt(R*) = c_f."""
+    E, nu, A = 1e8, 0.3, 2e-5
+    kh = 4 / 3 * E / (2 * (1 - nu**2))
+    c_f = 1.5 * A * kh * math.sqrt(R / 2)
+    dt = 2e-8
+    frac = measure_collision(
+        pair(dt, normal="fractional", fractional_order=1.0, fractional_damping=c_f)
+    )
+    kk = measure_collision(pair(dt, normal="kuwabara_kono", dissipation_constant=A))
+    e_f = -frac["v_after"] / frac["v_before"]
+    e_k = -kk["v_after"] / kk["v_before"]
+    assert e_f == pytest.approx(e_k, rel=2e-3)
+    assert e_f < 0.99
+
+
+def test_fractional_memory_and_order():
+    """A lower order keeps more memory and dissipates differently; truncating the memory
+    far beyond the contact duration changes nothing."""
+    base = {"normal": "fractional", "fractional_damping": 400.0}
+    e = {}
+    for alpha, mem in ((0.5, 4000), (0.5, 100000), (0.2, 4000)):
+        res = measure_collision(pair(1e-7, fractional_order=alpha, fractional_memory=mem, **base))
+        e[(alpha, mem)] = -res["v_after"] / res["v_before"]
+    assert e[(0.5, 4000)] == e[(0.5, 100000)]  # a collision lasts < 4000 steps here
+    assert 0 < e[(0.2, 4000)] < 1 and 0 < e[(0.5, 4000)] < 1
+    assert e[(0.2, 4000)] != e[(0.5, 4000)]

@@ -22,7 +22,7 @@ import numpy as np
 from grainflow import _core
 from grainflow.errors import ScenarioError
 
-NORMAL_LAWS = ("linear", "hertz", "kuwabara_kono", "hysteretic", "dmt", "jkr")
+NORMAL_LAWS = ("linear", "hertz", "kuwabara_kono", "hysteretic", "dmt", "jkr", "fractional")
 TANGENTIAL_LAWS = ("none", "kinetic", "linear_history", "mindlin")
 ROLLING_LAWS = ("none", "constant", "spring")
 TWISTING_LAWS = ("none", "spring")
@@ -191,6 +191,9 @@ class Simulation:
         adhesive_stiffness: float | None = None,
         surface_energy: float | None = None,
         cohesion_force: float | None = None,
+        fractional_order: float | None = None,
+        fractional_damping: float | None = None,
+        fractional_memory: int | None = None,
         surface_tension: float | None = None,
         contact_angle: float | None = None,
         bridge_volume: float | None = None,
@@ -214,6 +217,9 @@ class Simulation:
         k2 in N/m, optional adhesive_stiffness kc; e = sqrt(k1/k2) without adhesion) and
         "dmt" (Hertz minus the pull-off force 4 pi gamma R*; surface_energy gamma J/m^2).
         cohesion_force (N) pulls every touching pair together, with any normal law.
+        "fractional" (seed 004): F = k_h sqrt(R* delta) delta + c_f sqrt(delta) D^alpha delta
+        with the Caputo derivative of order fractional_order alpha over the contact's own
+        history (L1 scheme, fractional_memory steps kept), fractional_damping c_f.
         Capillary bridges (bridge_volume m^3, surface_tension N/m, contact_angle degrees)
         form at contact and pull until the rupture separation (1 + theta/2) V^(1/3);
         van der Waals (hamaker_constant J, vdw_min_separation m, vdw_cutoff m) acts out to
@@ -243,6 +249,9 @@ class Simulation:
                 "contact.twisting", twisting, f"must be one of {', '.join(TWISTING_LAWS)}"
             )
         self.contact = {
+            "fractional_order": fractional_order,
+            "fractional_damping": fractional_damping,
+            "fractional_memory": fractional_memory,
             "surface_tension": surface_tension,
             "contact_angle": contact_angle,
             "bridge_volume": bridge_volume,

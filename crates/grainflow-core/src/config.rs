@@ -46,6 +46,10 @@ pub enum NormalKind {
     Hysteretic,
     /// DMT adhesive Hertz contact: F = k_h sqrt(R* delta) delta - 4 pi gamma R*.
     Dmt,
+    /// Fractional viscoelastic (seed 004, non-linear form):
+    /// F = k_h sqrt(R* delta) delta + c_f sqrt(delta) D^alpha delta, Caputo derivative of
+    /// order alpha over the contact's own history (L1 scheme).
+    Fractional,
     /// JKR adhesive elastic contact (Johnson, Kendall & Roberts 1971), work of adhesion
     /// w = 2 gamma; acts beyond contact until the overlap falls below delta_c < 0.
     Jkr,
@@ -118,6 +122,15 @@ pub struct ContactConfig {
     /// DMT: surface energy gamma (J/m^2); pull-off force 4 pi gamma R*.
     #[serde(default)]
     pub surface_energy: Option<f64>,
+    /// Fractional law: order alpha in (0, 1].
+    #[serde(default)]
+    pub fractional_order: Option<f64>,
+    /// Fractional law: coefficient c_f (N s^alpha m^-3/2).
+    #[serde(default)]
+    pub fractional_damping: Option<f64>,
+    /// Fractional law: steps of overlap history kept per contact (short memory), 4000.
+    #[serde(default)]
+    pub fractional_memory: Option<usize>,
     /// Constant cohesive force (N) pulling touching particles together, any normal law.
     #[serde(default)]
     pub cohesion_force: Option<f64>,

@@ -66,6 +66,81 @@ pub struct PairLaw {
     pub vdw_cut: f64,
     /// JKR: work of adhesion w = 2 gamma (J/m^2).
     pub jkr_w: f64,
+    /// Fractional: c_f (N s^alpha m^-3/2).
+    pub frac_c: f64,
+}
+
+/// Gamma function for x in (0, 3] (Lanczos approximation, g = 7, 9 terms; relative
+/// error below 1e-13 there), for the fractional law's weights.
+pub fn gamma_fn(x: f64) -> f64 {
+    const G: f64 = 7.0;
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        return std::f64::consts::PI / ((std::f64::consts::PI * x).sin() * gamma_fn(1.0 - x));
+    }
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + G + 0.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
+}
+
+/// L1-scheme weights of the Caputo derivative of order alpha with step dt:
+/// D^alpha f(t_n) = scale * sum_k b_k (f_{n-k} - f_{n-k-1}), b_k = (k+1)^(1-alpha) - k^(1-alpha),
+/// scale = dt^-alpha / Gamma(2 - alpha).
+pub fn l1_weights(alpha: f64, dt: f64, memory: usize) -> (Vec<f64>, f64) {
+    // b_0 = 1 for every alpha (0^(1-alpha) = 0; at alpha = 1 powf would give 0^0 = 1)
+    let b = (0..memory)
+        .map(|k| {
+            if k == 0 {
+                1.0
+            } else {
+                ((k + 1) as f64).powf(1.0 - alpha) - (k as f64).powf(1.0 - alpha)
+            }
+        })
+        .collect();
+    (b, dt.powf(-alpha) / gamma_fn(2.0 - alpha))
+}
+
+/// The Caputo derivative of the overlap at the current step from the contact's stored
+/// overlaps `past` (oldest first, starting with 0 at contact onset) and `delta` now.
+#[inline]
+pub fn fractional_derivative(b: &[f64], scale: f64, past: &[f64], delta: f64) -> f64 {
+    let n = past.len();
+    if n == 0 {
+        return scale * b.first().copied().unwrap_or(1.0) * delta; // onset: f_0 = 0
+    }
+    let m = n.min(b.len());
+    let mut s = b[0] * (delta - past[n - 1]);
+    for k in 1..m {
+        s += b[k] * (past[n - k] - past[n - 1 - k]);
+    }
+    scale * s
+}
+
+/// Append the current overlap to a contact's history, keeping about `memory` entries.
+#[inline]
+pub fn fractional_push(past: &mut Vec<f64>, delta: f64, memory: usize) {
+    if past.is_empty() {
+        past.push(0.0);
+    }
+    past.push(delta);
+    if past.len() > 2 * memory + 2 {
+        let cut = past.len() - memory - 1;
+        past.drain(..cut);
+    }
 }
 
 impl PairLaw {
@@ -403,6 +478,32 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 ));
             }
         }
+        NormalKind::Fractional => {
+            let a = need(
+                "fractional_order",
+                c.fractional_order,
+                "the fractional law needs fractional_order alpha in (0, 1]",
+            )?;
+            if !(a > 0.0 && a <= 1.0) {
+                return Err(Error::invalid(
+                    "contact.fractional_order",
+                    a,
+                    "must be in (0, 1]",
+                ));
+            }
+            need(
+                "fractional_damping",
+                c.fractional_damping,
+                "the fractional law needs fractional_damping c_f (N s^alpha m^-3/2)",
+            )?;
+            if c.fractional_memory == Some(0) {
+                return Err(Error::invalid(
+                    "contact.fractional_memory",
+                    0,
+                    "must be at least 1 step",
+                ));
+            }
+        }
         NormalKind::Jkr => {
             gamma = need(
                 "surface_energy",
@@ -545,7 +646,9 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                         None => (k, c.damping.unwrap_or(0.0), 0.0),
                     }
                 }
-                NormalKind::KuwabaraKono => (c.stiffness.unwrap_or(4.0 / 3.0 * estar), 0.0, 0.0),
+                NormalKind::KuwabaraKono | NormalKind::Fractional => {
+                    (c.stiffness.unwrap_or(4.0 / 3.0 * estar), 0.0, 0.0)
+                }
                 NormalKind::Hysteretic => (c.stiffness.unwrap(), c.damping.unwrap_or(0.0), 0.0),
             };
             let (kt, ct) = match c.tangential {
@@ -600,6 +703,7 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 } else {
                     0.0
                 },
+                frac_c: c.fractional_damping.unwrap_or(0.0),
             });
         }
     }
@@ -634,22 +738,23 @@ pub fn evaluate(
     r_eff: f64,
     hist: &mut Hist,
     dt: f64,
+    frac_d: f64,
 ) -> ContactForce {
     macro_rules! go {
         ($nk:expr) => {
             match law.tangential {
-                TangentialKind::None => {
-                    evaluate_k::<{ $nk }, TK_NONE>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
-                }
-                TangentialKind::Kinetic => {
-                    evaluate_k::<{ $nk }, TK_KINETIC>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
-                }
-                TangentialKind::LinearHistory => {
-                    evaluate_k::<{ $nk }, TK_LINEAR>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
-                }
-                TangentialKind::Mindlin => {
-                    evaluate_k::<{ $nk }, TK_MINDLIN>(law, delta, n, vrel, m_eff, r_eff, hist, dt)
-                }
+                TangentialKind::None => evaluate_k::<{ $nk }, TK_NONE>(
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                ),
+                TangentialKind::Kinetic => evaluate_k::<{ $nk }, TK_KINETIC>(
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                ),
+                TangentialKind::LinearHistory => evaluate_k::<{ $nk }, TK_LINEAR>(
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                ),
+                TangentialKind::Mindlin => evaluate_k::<{ $nk }, TK_MINDLIN>(
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                ),
             }
         };
     }
@@ -660,6 +765,7 @@ pub fn evaluate(
         NormalKind::Hysteretic => go!(NK_HYST),
         NormalKind::Dmt => go!(NK_DMT),
         NormalKind::Jkr => go!(NK_JKR),
+        NormalKind::Fractional => go!(NK_FRAC),
     }
 }
 
@@ -675,6 +781,8 @@ pub const NK_HYST: u8 = 3;
 pub const NK_DMT: u8 = 4;
 /// Compile-time code of [`NormalKind::Jkr`].
 pub const NK_JKR: u8 = 5;
+/// Compile-time code of [`NormalKind::Fractional`].
+pub const NK_FRAC: u8 = 6;
 /// Compile-time code of [`TangentialKind::None`].
 pub const TK_NONE: u8 = 0;
 /// Compile-time code of [`TangentialKind::Kinetic`].
@@ -693,6 +801,7 @@ pub fn kind_codes(law: &PairLaw) -> (u8, u8) {
         NormalKind::Hysteretic => NK_HYST,
         NormalKind::Dmt => NK_DMT,
         NormalKind::Jkr => NK_JKR,
+        NormalKind::Fractional => NK_FRAC,
     };
     let tk = match law.tangential {
         TangentialKind::None => TK_NONE,
@@ -715,6 +824,7 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     r_eff: f64,
     hist: &mut Hist,
     dt: f64,
+    frac_d: f64,
 ) -> ContactForce {
     let vn = dot(vrel, n);
     let vt = sub(vrel, scale(n, vn));
@@ -738,6 +848,13 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
         NK_KK => {
             let ks = law.kn * sq;
             ((ks * delta - law.kk * sq * vn).max(0.0), 0.0)
+        }
+        NK_FRAC => {
+            let ks = law.kn * sq;
+            (
+                (ks * delta + law.frac_c * delta.sqrt() * frac_d).max(0.0),
+                0.0,
+            )
         }
         NK_JKR => {
             // in contact (the flag hist[3] is set by the caller's beyond-contact branch)
@@ -831,9 +948,11 @@ pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: Hist) -> f64 
     let sq = (r_eff * delta).sqrt();
     let en = match law.normal {
         NormalKind::Linear => 0.5 * law.kn * delta * delta,
-        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt | NormalKind::Jkr => {
-            0.4 * law.kn * sq * delta * delta
-        }
+        NormalKind::Hertz
+        | NormalKind::KuwabaraKono
+        | NormalKind::Dmt
+        | NormalKind::Jkr
+        | NormalKind::Fractional => 0.4 * law.kn * sq * delta * delta,
         NormalKind::Hysteretic => {
             // energy recoverable along the unloading branch from delta to delta0
             let d0 = (1.0 - law.kn / law.k2) * hist[3].max(delta);
@@ -867,7 +986,11 @@ pub fn contact_time(law: &PairLaw, m_eff: f64, r_eff: f64, v: f64) -> f64 {
                 std::f64::consts::PI / w0.sqrt()
             }
         }
-        NormalKind::Hertz | NormalKind::KuwabaraKono | NormalKind::Dmt | NormalKind::Jkr => {
+        NormalKind::Hertz
+        | NormalKind::KuwabaraKono
+        | NormalKind::Dmt
+        | NormalKind::Jkr
+        | NormalKind::Fractional => {
             // F = K delta^{3/2}, K = k_h sqrt(R*): delta_max = (5 m* v^2 / (4 K))^{2/5},
             // t_c = 2.9432 delta_max / v.
             let k = law.kn * r_eff.sqrt();

@@ -41,6 +41,12 @@ pub struct NeighborList {
     /// True when the law has rolling or twisting couples: then `roll_hist` and
     /// `couples` are kept per pair.
     pub with_couples: bool,
+    /// True when the normal law is fractional: `frac_hist` is kept per pair.
+    #[serde(default)]
+    pub with_frac: bool,
+    /// Per pair overlap history of the fractional law (oldest first, 0 at onset).
+    #[serde(default)]
+    pub frac_hist: Vec<Vec<f64>>,
     /// Per pair rolling angle vector `[0..3]` (flips with i and j) and twist angle `[3]`.
     pub roll_hist: Vec<Hist>,
     /// Per pair rolling + twisting couple on i of the last evaluation (on j: minus it).
@@ -178,6 +184,7 @@ impl NeighborList {
         p: &mut ParticleSet,
         dimension: u32,
         extra: &mut [&mut Vec<Hist>],
+        extra_frac: &mut Vec<Vec<f64>>,
         stride: usize,
     ) {
         let n = p.len();
@@ -231,6 +238,16 @@ impl NeighborList {
                     new.extend_from_slice(&old[k * stride..(k + 1) * stride]);
                 }
                 **ex = new;
+            }
+            if !extra_frac.is_empty() {
+                let mut old = std::mem::take(extra_frac);
+                let mut new = Vec::with_capacity(old.len());
+                for &k in &perm {
+                    for s in 0..stride {
+                        new.push(std::mem::take(&mut old[k * stride + s]));
+                    }
+                }
+                *extra_frac = new;
             }
         }
         // candidate pairs per row (slots are now in cell order)
@@ -309,6 +326,18 @@ impl NeighborList {
                     *pd = if flip { [-h[0], -h[1], -h[2], h[3]] } else { h };
                 }
             });
+            if self.with_frac {
+                let mut old_frac = std::mem::take(&mut self.frac_hist);
+                let mut frac = vec![Vec::new(); total as usize];
+                for (k, slot) in frac.iter_mut().enumerate() {
+                    if let Some((q, _)) = locate(k) {
+                        if q < old_frac.len() {
+                            *slot = std::mem::take(&mut old_frac[q]);
+                        }
+                    }
+                }
+                self.frac_hist = frac;
+            }
             if !old_roll.is_empty() && !roll_hist.is_empty() {
                 roll_hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
                     if let Some((q, flip)) = locate(k) {
@@ -389,6 +418,9 @@ impl NeighborList {
         self.j = jv;
         self.pairs = pairs;
         self.hist = hist;
+        if self.with_frac && self.frac_hist.len() != total as usize {
+            self.frac_hist = vec![Vec::new(); total as usize];
+        }
         self.couples = vec![[0.0; 3]; roll_hist.len()];
         self.roll_hist = roll_hist;
         self.reduced = reduced;

@@ -72,6 +72,12 @@ pub struct Engine {
     pub wall_hist: Vec<Hist>,
     /// Rolling/twisting history per particle and wall (empty without couples).
     pub wall_roll_hist: Vec<Hist>,
+    /// Fractional-law overlap history per particle and wall (empty otherwise).
+    pub wall_frac: Vec<Vec<f64>>,
+    /// Fractional law: L1 weights b_k and scale dt^-alpha / Gamma(2 - alpha).
+    pub frac_b: Vec<f64>,
+    /// See `frac_b`.
+    pub frac_scale: f64,
     /// Force on the particle from each wall, last evaluation (`N * n_walls`).
     pub wall_force: Vec<V3>,
     /// True once dt, lists and forces are set up.
@@ -92,7 +98,7 @@ pub struct Engine {
     row_couple: Vec<V3>,
     /// Scratch stand-ins for unused wall/couple arrays in the gather pass.
     #[serde(skip)]
-    scratch: (Vec<Hist>, Vec<V3>, Vec<Hist>),
+    scratch: (Vec<Hist>, Vec<V3>, Vec<Hist>, Vec<Vec<f64>>),
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -244,6 +250,9 @@ impl Engine {
             nlist: NeighborList::default(),
             wall_hist: Vec::new(),
             wall_roll_hist: Vec::new(),
+            wall_frac: Vec::new(),
+            frac_b: Vec::new(),
+            frac_scale: 0.0,
             wall_force: Vec::new(),
             prepared: false,
             next_id: 1, // ids start at 1, as in LAMMPS data files
@@ -404,6 +413,10 @@ impl Engine {
             p.image.push(img);
         }
         self.wall_hist.resize(p.len() * nw, [0.0; 4]);
+        if self.config.contact.normal == crate::config::NormalKind::Fractional {
+            self.wall_frac.resize(p.len() * nw, Vec::new());
+            self.nlist.with_frac = true;
+        }
         if self.table.iter().any(|l| l.has_couples()) {
             self.wall_roll_hist.resize(p.len() * nw, [0.0; 4]);
             self.nlist.with_couples = true;
@@ -535,7 +548,8 @@ impl Engine {
                         NormalKind::Hertz
                         | NormalKind::KuwabaraKono
                         | NormalKind::Dmt
-                        | NormalKind::Jkr => {
+                        | NormalKind::Jkr
+                        | NormalKind::Fractional => {
                             let k = law.kn * reff.sqrt();
                             let d: f64 = 0.01 * min_r;
                             (0.8 * k * d.powf(2.5) / meff).sqrt()
@@ -562,6 +576,12 @@ impl Engine {
             // particles added after a run: keep the time step (time = step * dt)
         } else {
             self.choose_dt(tc)?;
+        }
+        if let (Some(a), true) = (self.config.contact.fractional_order, self.nlist.with_frac) {
+            let mem = self.config.contact.fractional_memory.unwrap_or(4000);
+            let (b, sc) = contact::l1_weights(a, self.dt, mem);
+            self.frac_b = b;
+            self.frac_scale = sc;
         }
         self.setup_lists()
     }
@@ -684,6 +704,7 @@ impl Engine {
                 &mut self.particles,
                 self.dimension,
                 &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
+                &mut self.wall_frac,
                 nw,
             );
             if nw > 0 {
@@ -767,6 +788,7 @@ impl Engine {
                 &mut self.particles,
                 self.dimension,
                 &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
+                &mut self.wall_frac,
                 self.walls.len(),
             );
             lap(2, &mut self.timers);
@@ -849,6 +871,24 @@ impl Engine {
                     first = last;
                 }
             }
+            let mut fslices: Vec<Option<&mut [Vec<f64>]>> = Vec::new();
+            {
+                let with_frac = nl.with_frac;
+                let mut rest_f: &mut [Vec<f64>] = &mut nl.frac_hist;
+                let mut first = 0usize;
+                while first < n {
+                    let last = (first + CHUNK).min(n);
+                    if with_frac {
+                        let len = (row_start[last] - row_start[first]) as usize;
+                        let (fa, fb) = rest_f.split_at_mut(len);
+                        fslices.push(Some(fa));
+                        rest_f = fb;
+                    } else {
+                        fslices.push(None);
+                    }
+                    first = last;
+                }
+            }
             let reduced = &nl.reduced;
             let shift = &nl.shift;
             let shifts = &nl.shifts;
@@ -856,7 +896,8 @@ impl Engine {
                 .into_iter()
                 .zip(self.row_sum.chunks_mut(CHUNK))
                 .zip(cslices)
-                .map(|(((f, a, h), r), c)| (f, a, h, r, c))
+                .zip(fslices)
+                .map(|((((f, a, h), r), c), fr)| (f, a, h, r, c, fr))
                 .collect();
             let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
             let material = &p.material[..];
@@ -878,13 +919,15 @@ impl Engine {
                 shifts,
                 reduced,
                 reach: nl.reach,
+                frac_b: &self.frac_b,
+                frac_scale: self.frac_scale,
             };
             macro_rules! pick {
                 ($nk:expr, $tk:expr) => {
                     pair_chunk::<{ $nk }, { $tk }> as PairChunkFn
                 };
             }
-            use contact::{NK_DMT, NK_HERTZ, NK_HYST, NK_JKR, NK_KK, NK_LINEAR};
+            use contact::{NK_DMT, NK_FRAC, NK_HERTZ, NK_HYST, NK_JKR, NK_KK, NK_LINEAR};
             use contact::{TK_KINETIC, TK_LINEAR, TK_MINDLIN, TK_NONE};
             macro_rules! by_tk {
                 ($nk:expr) => {
@@ -902,11 +945,14 @@ impl Engine {
                 NK_KK => by_tk!(NK_KK),
                 NK_HYST => by_tk!(NK_HYST),
                 NK_DMT => by_tk!(NK_DMT),
-                _ => by_tk!(NK_JKR),
+                NK_JKR => by_tk!(NK_JKR),
+                _ => by_tk!(NK_FRAC),
             };
             slices
                 .into_par_iter()
-                .for_each(|(first, chunk, hchunk, rsum, c)| f(&ctx, first, chunk, hchunk, rsum, c));
+                .for_each(|(first, chunk, hchunk, rsum, c, fr)| {
+                    f(&ctx, first, chunk, hchunk, rsum, c, fr)
+                });
         }
     }
 
@@ -957,6 +1003,14 @@ impl Engine {
         } else {
             &mut sh.2[..]
         };
+        let with_frac = !self.wall_frac.is_empty();
+        sh.3.resize(if with_frac { 0 } else { n * wstride }, Vec::new());
+        let wfrac = if with_frac {
+            &mut self.wall_frac[..]
+        } else {
+            &mut sh.3[..]
+        };
+        let (frac_b, frac_scale) = (&self.frac_b[..], self.frac_scale);
         let bad = p
             .force
             .par_chunks_mut(CHUNK)
@@ -966,8 +1020,9 @@ impl Engine {
             .zip(p.vel.par_chunks_mut(CHUNK))
             .zip(p.omega.par_chunks_mut(CHUNK))
             .zip(wrh.par_chunks_mut(CHUNK * wstride))
+            .zip(wfrac.par_chunks_mut(CHUNK * wstride))
             .enumerate()
-            .map(|(c, ((((((fo, to), whc), wfc), vc), wc), wrc))| {
+            .map(|(c, (((((((fo, to), whc), wfc), vc), wc), wrc), wfr))| {
                 let o = c * CHUNK;
                 let mut bad = usize::MAX;
                 for k in 0..fo.len() {
@@ -1017,6 +1072,9 @@ impl Engine {
                                 flag = if holds { 1.0 } else { 0.0 };
                             }
                             whc[slot] = [0.0, 0.0, 0.0, flag];
+                            if with_frac {
+                                wfr[slot].clear();
+                            }
                             wfc[slot] = fw;
                             f = add(f, fw);
                             if with_couples {
@@ -1027,7 +1085,23 @@ impl Engine {
                         let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
                         let mut h = whc[slot];
                         let mut cf =
-                            contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt);
+                            contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt, {
+                                if with_frac {
+                                    let d = contact::fractional_derivative(
+                                        frac_b, frac_scale, &wfr[slot], delta,
+                                    );
+                                    if update_history {
+                                        contact::fractional_push(
+                                            &mut wfr[slot],
+                                            delta,
+                                            frac_b.len(),
+                                        );
+                                    }
+                                    d
+                                } else {
+                                    0.0
+                                }
+                            });
                         if reach > 0.0 {
                             let (fa, holds) = contact::attraction(law, 0.0, ri, true);
                             cf.fn_mag -= fa;
@@ -1105,13 +1179,22 @@ struct PairCtx<'a> {
     shifts: &'a [V3],
     reduced: &'a [[f64; 2]],
     reach: f64,
+    frac_b: &'a [f64],
+    frac_scale: f64,
 }
 
 /// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
 type Couples<'a> = Option<(&'a mut [Hist], &'a mut [V3], &'a mut [V3])>;
 
-type PairChunkFn =
-    fn(&PairCtx<'_>, usize, &mut [PairData], &mut [Hist], &mut [(V3, V3)], Couples<'_>);
+type PairChunkFn = fn(
+    &PairCtx<'_>,
+    usize,
+    &mut [PairData],
+    &mut [Hist],
+    &mut [(V3, V3)],
+    Couples<'_>,
+    Option<&mut [Vec<f64>]>,
+);
 
 /// The pair pass over the rows `first..first + CHUNK`, for one combination of law kinds
 /// fixed at compile time (no dispatch per pair).
@@ -1122,6 +1205,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     hchunk: &mut [Hist],
     rsum: &mut [(V3, V3)],
     mut cpl: Couples<'_>,
+    mut frac: Option<&mut [Vec<f64>]>,
 ) {
     let PairCtx {
         n,
@@ -1140,6 +1224,8 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         shifts,
         reduced,
         reach,
+        frac_b,
+        frac_scale,
     } = *ctx;
     let last = (first + CHUNK).min(n);
     let base = row_start[first] as usize;
@@ -1180,6 +1266,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                     rh[q] = [0.0; 4];
                     cp[q] = [0.0; 3];
                 }
+                if let Some(fr) = frac.as_mut() {
+                    fr[q].clear();
+                }
                 continue;
             }
             // SAFETY: as above.
@@ -1206,6 +1295,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                     }
                 }
                 *ph = [0.0, 0.0, 0.0, if holds { 1.0 } else { 0.0 }];
+                if let Some(fr) = frac.as_mut() {
+                    fr[q].clear();
+                }
                 pd.force = scale(nrm, -fa);
                 pd.cross = [0.0; 3];
                 fsum = add(fsum, pd.force);
@@ -1219,8 +1311,18 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let wsum = add(scale(wi, ri), scale(wj, rj));
             let vrel = sub(sub(vi, vj), cross(wsum, nrm));
             let mut h = *ph;
-            let mut cf =
-                contact::evaluate_k::<NK, TK>(law, delta, nrm, vrel, meff, reff, &mut h, dt);
+            let mut frac_d = 0.0;
+            if NK == contact::NK_FRAC {
+                if let Some(fr) = frac.as_mut() {
+                    frac_d = contact::fractional_derivative(frac_b, frac_scale, &fr[q], delta);
+                    if update_history {
+                        contact::fractional_push(&mut fr[q], delta, frac_b.len());
+                    }
+                }
+            }
+            let mut cf = contact::evaluate_k::<NK, TK>(
+                law, delta, nrm, vrel, meff, reff, &mut h, dt, frac_d,
+            );
             if reach > 0.0 {
                 // in contact: the bridge forms (or holds), van der Waals at s_min
                 let (fa, holds) = contact::attraction(law, 0.0, reff, true);

@@ -30,12 +30,13 @@ fn hysteretic(k1: f64, k2: f64, kc: f64) -> PairLaw {
         vdw_smin: 0.0,
         vdw_cut: 0.0,
         jkr_w: 0.0,
+        frac_c: 0.0,
     }
 }
 
 fn force(law: &PairLaw, delta: f64, hist: &mut [f64; 4]) -> f64 {
     let n = [1.0, 0.0, 0.0];
-    evaluate(law, delta, n, [0.0; 3], 1.0, 1.0, hist, 0.0).fn_mag
+    evaluate(law, delta, n, [0.0; 3], 1.0, 1.0, hist, 0.0, 0.0).fn_mag
 }
 
 /// Luding (2008), Granular Matter 10:235: loading on k1, unloading on k2 from
@@ -63,4 +64,24 @@ fn issue_3_hysteretic_force_follows_loading_unloading_and_adhesive_branches() {
     // past the maximum again: back on k1
     let mut h2 = h;
     assert!((force(&law, 2e-5, &mut h2) - k1 * 2e-5).abs() < 1e-9);
+}
+
+/// The L1 scheme is exact for f(t) = t: D^alpha t = t^(1-alpha) / Gamma(2 - alpha).
+#[test]
+fn issue_3_fractional_l1_scheme_is_exact_for_a_linear_overlap() {
+    use grainflow_core::contact::{fractional_derivative, gamma_fn, l1_weights};
+    assert!((gamma_fn(1.5) - std::f64::consts::PI.sqrt() / 2.0).abs() < 1e-13);
+    assert!((gamma_fn(2.0) - 1.0).abs() < 1e-13);
+    for &alpha in &[0.103, 0.5, 0.9, 1.0] {
+        let dt = 1e-3;
+        let (b, scale) = l1_weights(alpha, dt, 10_000);
+        let past: Vec<f64> = (0..500).map(|k| k as f64 * dt).collect();
+        let t = 500.0 * dt;
+        let d = fractional_derivative(&b, scale, &past, t);
+        let exact = t.powf(1.0 - alpha) / gamma_fn(2.0 - alpha);
+        assert!(
+            (d - exact).abs() < 1e-10 * exact,
+            "alpha {alpha}: {d} vs {exact}"
+        );
+    }
 }
