@@ -1,0 +1,77 @@
+//! Rolling resistance (Ai et al. 2011, Powder Technol. 206:269: model A constant
+//! directional torque, model C elastic-plastic spring without dashpot) and twisting
+//! resistance (elastic-plastic spring about the normal). Couples act on i and, opposite,
+//! on j. Docs: docs/laws/rolling.md, docs/laws/twisting.md.
+use crate::config::{RollingKind, TwistingKind};
+use crate::contact::PairLaw;
+use crate::vec3::*;
+
+/// Rolling and twisting couple on i (on j it is the opposite), updating `h`:
+/// `h[0..3]` the rolling angle vector (flips with i and j), `h[3]` the twist angle.
+///
+/// `w_rel` = w_i - w_j, `f_rep` the repulsive normal force that caps the couples.
+#[inline]
+pub fn couple(
+    law: &PairLaw,
+    n: V3,
+    w_rel: V3,
+    r_eff: f64,
+    f_rep: f64,
+    h: &mut Hist,
+    dt: f64,
+) -> V3 {
+    let wn = dot(w_rel, n);
+    let w_roll = sub(w_rel, scale(n, wn));
+    let mut m = [0.0; 3];
+    let f = f_rep.max(0.0);
+    match law.rolling {
+        RollingKind::None => {}
+        RollingKind::Constant => {
+            let wr = norm(w_roll);
+            if wr > 0.0 {
+                m = scale(w_roll, -law.mu_r * r_eff * f / wr);
+            }
+        }
+        RollingKind::Spring => {
+            let old = hist_t(h);
+            let on = dot(old, n);
+            let mut th = old;
+            if on != 0.0 {
+                let o2 = norm2(old);
+                th = sub(old, scale(n, on));
+                let t2 = norm2(th);
+                if t2 > 0.0 {
+                    th = scale(th, (o2 / t2).sqrt());
+                }
+            }
+            th = add(th, scale(w_roll, dt));
+            let mut mr = scale(th, -law.k_r);
+            let cap = law.mu_r * r_eff * f;
+            let m2 = norm2(mr);
+            if m2 > cap * cap {
+                mr = scale(mr, if m2 > 0.0 { cap / m2.sqrt() } else { 0.0 });
+                th = if law.k_r > 0.0 {
+                    scale(mr, -1.0 / law.k_r)
+                } else {
+                    [0.0; 3]
+                };
+            }
+            h[0] = th[0];
+            h[1] = th[1];
+            h[2] = th[2];
+            m = mr;
+        }
+    }
+    if law.twisting == TwistingKind::Spring {
+        let mut th = h[3] + wn * dt;
+        let mut mt = -law.k_tw * th;
+        let cap = law.mu_tw * r_eff * f;
+        if mt.abs() > cap {
+            mt = cap * mt.signum();
+            th = if law.k_tw > 0.0 { -mt / law.k_tw } else { 0.0 };
+        }
+        h[3] = th;
+        m = add(m, scale(n, mt));
+    }
+    m
+}
