@@ -387,3 +387,33 @@ def test_fractional_memory_and_order():
     assert e[(0.5, 4000)] == e[(0.5, 100000)]  # a collision lasts < 4000 steps here
     assert 0 < e[(0.2, 4000)] < 1 and 0 < e[(0.5, 4000)] < 1
     assert e[(0.2, 4000)] != e[(0.5, 4000)]
+
+
+def test_water_content_sets_the_bridge_volume():
+    """V = 2 w m / (rho_l C): seed 004's peas at 10 % water content."""
+    text = """
+duration = 0.001
+[domain]
+lo = [0, 0, 0]
+hi = [0.1, 0.1, 0.1]
+[gravity]
+acceleration = [0, 0, -9.81]
+[[materials]]
+name = "pea"
+density = 1300.0
+youngs_modulus = 4e6
+poisson_ratio = 0.2
+[contact]
+normal = "hertz"
+restitution = 0.5
+surface_tension = 0.0725
+water_content = 0.10
+[[particles]]
+kind = "list"
+radius = [0.004]
+position = [[0.05, 0.05, 0.05]]
+"""
+    sc = parse_scenario(text)
+    m = 1300.0 * 4 / 3 * math.pi * 0.004**3
+    assert sc.sim.contact["bridge_volume"] == pytest.approx(2 * 0.1 * m / (1000 * 6), rel=1e-12)
+    sc.sim.prepare()  # the law accepts it

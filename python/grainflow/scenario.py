@@ -320,6 +320,9 @@ def parse_scenario(
         pairs=pairs,
     )
     cohesion_k = c.number("cohesion_weight_ratio", None, nonneg=True)
+    water = c.number("water_content", None, nonneg=True)
+    bridges = c.number("bridges_per_particle", 6.0, positive=True)
+    rho_l = c.number("liquid_density", 1000.0, positive=True)
     c.finish()
 
     for w in top.tables("walls"):
@@ -401,6 +404,21 @@ def parse_scenario(
             p.finish()
             sim.add_lammps_data(full, material=mat, key=key)
 
+    if water is not None:
+        if sim.contact.get("bridge_volume") is not None:
+            raise ScenarioError(
+                "contact.water_content", water, "give bridge_volume or water_content, not both"
+            )
+        if sim.contact.get("surface_tension") is None:
+            raise ScenarioError(
+                "contact.surface_tension",
+                None,
+                "capillary bridges from water_content need surface_tension",
+            )
+        if water > 0:
+            sim.contact["bridge_volume"] = sim.bridge_volume_from_water_content(
+                water, bridges, rho_l
+            )
     if cohesion_k is not None:
         if sim.contact.get("cohesion_force") is not None:
             raise ScenarioError(

@@ -160,6 +160,30 @@ class Simulation:
         m = rho * (vol.mean() if which == "mean" else vol.min())
         return float(m * np.linalg.norm(self._gravity))
 
+    def bridge_volume_from_water_content(
+        self,
+        water_content: float,
+        bridges_per_particle: float = 6.0,
+        liquid_density: float = 1000.0,
+    ) -> float:
+        """Liquid volume of one capillary bridge (m^3) for a water content given as the
+        mass of liquid per mass of dry particles (0.1 for seed 004's 10 %): the liquid on
+        a mean particle, w m / rho_l, is shared out over its bridges, each bridge taking
+        from two particles: V = 2 w m / (rho_l C)."""
+        if not (water_content >= 0 and math.isfinite(water_content)):
+            raise ScenarioError("contact.water_content", water_content, "must be >= 0")
+        if not bridges_per_particle > 0:
+            raise ScenarioError(
+                "contact.bridges_per_particle", bridges_per_particle, "must be positive"
+            )
+        g = np.linalg.norm(self._gravity)
+        m = self.particle_weight("mean") / g if g > 0 else None
+        if m is None:
+            pos, r = self._pending_positions()
+            vol = np.pi * r**2 if self.dimension == 2 else 4.0 / 3.0 * np.pi * r**3
+            m = self.materials[0]["density"] * float(vol.mean())
+        return 2.0 * water_content * m / (liquid_density * bridges_per_particle)
+
     def add_material(
         self, name: str, density: float, youngs_modulus: float, poisson_ratio: float
     ) -> int:
