@@ -183,8 +183,13 @@ class Engine:
         built or restored (not saved in checkpoints).
 
         The keys are ``kick_drift``, ``rebuild_check``, ``rebuild``, ``pair_forces``,
-        ``gather_walls`` and ``kick``.
+        ``gather_walls`` and ``kick`` (the second half kick now runs inside
+        ``gather_walls``, so ``kick`` only times the finiteness report).
         """
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes held by the engine's arrays (particles, list, contact history, scratch)."""
 
     @property
     def list_pairs(self) -> int:
