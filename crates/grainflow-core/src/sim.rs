@@ -1052,11 +1052,12 @@ impl Engine {
                         let dist = wall.distance(pos[i]);
                         let delta = ri - dist;
                         let nrm = wall.normal;
-                        let law = &table[material[i] as usize * nm + wall.material as usize];
+                        let law_at = |m: u32| &table[m as usize * nm + wall.material as usize];
                         if delta <= 0.0 {
                             let mut fw = [0.0; 3];
                             let mut flag = 0.0;
                             if reach > 0.0 && -delta < reach {
+                                let law = law_at(material[i]);
                                 let (mut fa, mut holds) =
                                     contact::attraction(law, -delta, ri, whc[slot][3] > 0.0);
                                 if law.normal == crate::config::NormalKind::Jkr
@@ -1083,6 +1084,7 @@ impl Engine {
                             continue;
                         }
                         let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
+                        let law = law_at(material[i]);
                         let mut h = whc[slot];
                         let mut cf =
                             contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt, {
@@ -1238,16 +1240,22 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         let ri = radius[i];
         let laws = &table[material[i] as usize * nm..(material[i] as usize + 1) * nm];
         let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
-        let rows = jv[s..e]
-            .iter()
-            .zip(&shift[s..e])
-            .zip(&reduced[s..e])
-            .zip(chunk[s - base..e - base].iter_mut())
-            .zip(hchunk[s - base..e - base].iter_mut());
         let mut msum = [0.0; 3];
-        for (idx, ((((&j, &sh), &[reff, meff]), pd), ph)) in rows.enumerate() {
-            let q = s - base + idx;
-            let j = j as usize;
+        // plain index loop: the list arrays share one index k (chunk-local q = k - base)
+        assert!(e <= jv.len() && e <= shift.len() && e <= reduced.len());
+        assert!(e - base <= chunk.len() && e - base <= hchunk.len());
+        for k in s..e {
+            let q = k - base;
+            // SAFETY: bounds asserted above for the whole row.
+            let (j, sh, [reff, meff], pd, ph) = unsafe {
+                (
+                    *jv.get_unchecked(k) as usize,
+                    *shift.get_unchecked(k),
+                    *reduced.get_unchecked(k),
+                    &mut *(chunk.get_unchecked_mut(q) as *mut PairData),
+                    &mut *(hchunk.get_unchecked_mut(q) as *mut Hist),
+                )
+            };
             debug_assert!(j < n);
             // SAFETY: list entries are slots of existing particles (< n),
             // an invariant of NeighborList::rebuild.
@@ -1260,6 +1268,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let rs = ri + rj;
             let rr = rs + reach;
             if r2 >= rr * rr {
+                // out of reach: clear what the last contact left
                 *ph = [0.0; 4];
                 *pd = PairData::default();
                 if let Some((rh, cp, _)) = cpl.as_mut() {
