@@ -15,8 +15,10 @@ import math
 
 import pytest
 
-from grainflow import Simulation, cli
+from grainflow import Simulation, cli, scenario
 from grainflow.models import (
+    COHESION_KEYS,
+    FAMILIES,
     MODELS,
     format_models,
     get_law,
@@ -24,12 +26,32 @@ from grainflow.models import (
     linear_from_restitution,
     linear_restitution,
 )
-from grainflow.verify import LAW_CHECKS, ROW_KEYS, Row, run_suite, write_json
+from grainflow.simulation import NORMAL_LAWS, ROLLING_LAWS, TANGENTIAL_LAWS, TWISTING_LAWS
+from grainflow.verify import (
+    LAW_CHECKS,
+    ROW_KEYS,
+    Row,
+    check_name,
+    dissipation_measure,
+    run_suite,
+    write_json,
+)
 
 SCOPE = {
     "normal": ("linear", "hertz"),
     "tangential": ("none", "kinetic", "linear_history", "mindlin"),
 }
+#: Every law the engine has, by family: the tuples of grainflow.simulation and the
+#: cohesion sub-models (each switched on by its set_contact keyword, COHESION_KEYS).
+ENGINE_LAWS = {
+    "normal": NORMAL_LAWS,
+    "tangential": TANGENTIAL_LAWS,
+    "rolling": ROLLING_LAWS,
+    "twisting": TWISTING_LAWS,
+    "cohesion": tuple(COHESION_KEYS),
+}
+#: set_contact keywords that choose a law rather than parametrise one.
+SELECTORS = {"normal", "tangential", "rolling", "twisting", "pairs"}
 
 
 @functools.cache
@@ -59,10 +81,11 @@ def test_suite_covers_every_benchmark_and_law(quick_rows):
     tests = {r.test for r in quick_rows}
     for k in range(1, 9):
         assert any(t.startswith(f"co{k}_") for t in tests), f"Chung & Ooi test {k} missing"
-    for seed in ("seed001_units", "seed003_aluminium", "seed004_linear"):
+    for seed in ("seed001_units", "seed003_aluminium", "seed004_linear", "seed004_models"):
         assert seed in tests
+    assert "seed004_dissipation" in tests
     for law in MODELS:
-        assert f"law_{law.name}" in tests
+        assert check_name(law.family, law.name) in tests
 
 
 def test_json_has_exactly_the_row_keys(quick_rows, tmp_path):
@@ -104,16 +127,58 @@ def test_models_lists_every_law(capsys):
             assert get_law(family, name).family == family
 
 
+def test_models_and_engine_laws_are_the_same_set():
+    """Both directions: every law the engine has is in MODELS, and every MODELS entry is a
+    law the engine has (one entry per family and name)."""
+    registry = [(law.family, law.name) for law in MODELS]
+    assert len(registry) == len(set(registry)), "a law is listed twice"
+    engine = {(family, name) for family, names in ENGINE_LAWS.items() for name in names}
+    assert set(FAMILIES) == set(ENGINE_LAWS)
+    missing = engine - set(registry)
+    assert not missing, f"engine laws not in MODELS: {sorted(missing)}"
+    extra = set(registry) - engine
+    assert not extra, f"MODELS entries the engine does not have: {sorted(extra)}"
+
+
 def test_every_law_has_checks_and_real_parameters():
     keywords = set(inspect.signature(Simulation.set_contact).parameters)
+    # [contact] keys of scenario files only
+    scenario_keys = {
+        "cohesion_weight_ratio",
+        "water_content",
+        "bridges_per_particle",
+        "liquid_density",
+    }
+    scenario_src = inspect.getsource(scenario)
+    for key in scenario_keys:
+        assert f'"{key}"' in scenario_src
     for law in MODELS:
         assert (law.family, law.name) in LAW_CHECKS, f"no checks for {law.family} {law.name}"
         for p in law.params:
-            assert p.key in keywords, f"{law.name}: {p.key} is not a set_contact keyword"
-    from grainflow.simulation import NORMAL_LAWS, TANGENTIAL_LAWS
+            assert p.key in keywords | scenario_keys, (
+                f"{law.name}: {p.key} is not a set_contact keyword"
+            )
+    # every parameter keyword of set_contact belongs to some law of MODELS
+    listed = {p.key for law in MODELS for p in law.params}
+    unlisted = keywords - SELECTORS - {"self"} - listed
+    assert not unlisted, f"set_contact keywords no law of MODELS lists: {sorted(unlisted)}"
+    # a cohesion sub-model is switched on by its keyword, which is one of its parameters
+    for name, key in COHESION_KEYS.items():
+        assert key in {p.key for p in get_law("cohesion", name).params}
+    assert {c for (f, c) in LAW_CHECKS if f == "cohesion"} == set(COHESION_KEYS)
 
-    for law in MODELS:
-        assert law.name in (NORMAL_LAWS if law.family == "normal" else TANGENTIAL_LAWS)
+
+def test_dissipation_measure_of_the_linear_law_is_the_geometric_mean():
+    """With a speed-independent restitution e, contact k rebounds at e^k u_imp, so
+    epsilon = 1 - (1/n) sum_k e^(2k); for n = 1 that is 1 - e^2."""
+    e = 0.7
+    for n in (1, 3):
+        d = dissipation_measure(
+            {"normal": "linear", "stiffness": 2e5, "restitution": e}, n, steps_per_contact=1000
+        )
+        assert len(d["rebound_speeds"]) == n
+        ref = 1.0 - sum(e ** (2 * k) for k in range(1, n + 1)) / n
+        assert d["epsilon"] == pytest.approx(ref, abs=2e-3)
 
 
 @pytest.mark.parametrize("e", [0.05, 0.3, 0.8, 0.99, 1.0])

@@ -1,9 +1,12 @@
 """The contact laws the engine has, as data: ``MODELS``, and their exact helper formulas.
 
-``MODELS`` describes every law: its family (normal or tangential), its name (the value of
-``contact.normal`` / ``contact.tangential``), its parameters with the keys, units and
-defaults of ``Simulation.set_contact`` and ``docs/laws``, a one-line equation and the
-source. ``grainflow models`` prints it (:func:`format_models`).
+``MODELS`` describes every law: its family (``normal``, ``tangential``, ``rolling``,
+``twisting``, or ``cohesion`` for the attractions added to any normal law), its name (the
+value of ``contact.normal`` / ``contact.tangential`` / ``contact.rolling`` /
+``contact.twisting``; for a cohesion sub-model the name of :data:`COHESION_KEYS`), its
+parameters with the keys, units and defaults of ``Simulation.set_contact`` and
+``docs/laws``, a one-line equation and the source. ``grainflow models`` prints it
+(:func:`format_models`).
 
 The helpers are the closed forms the verification suite compares the engine with:
 
@@ -21,6 +24,8 @@ import math
 from dataclasses import dataclass, field
 
 __all__ = [
+    "COHESION_KEYS",
+    "FAMILIES",
     "Law",
     "MODELS",
     "Param",
@@ -53,7 +58,7 @@ class Param:
 
 @dataclass(frozen=True)
 class Law:
-    """A contact law: family ("normal" or "tangential"), name, parameters, equation."""
+    """A contact law: family (one of :data:`FAMILIES`), name, parameters, equation."""
 
     family: str
     name: str
@@ -65,6 +70,46 @@ class Law:
 
 
 _MU = Param("friction", "mu", "-", "0", "Coulomb coefficient, |F_t| <= mu max(F_n, 0)")
+
+#: The families of :data:`MODELS` and the heading ``grainflow models`` prints for each.
+FAMILIES: dict[str, str] = {
+    "normal": "normal laws (contact.normal = ...)",
+    "tangential": "tangential laws (contact.tangential = ...)",
+    "rolling": "rolling resistance (contact.rolling = ...)",
+    "twisting": "twisting resistance (contact.twisting = ...)",
+    "cohesion": "cohesion and attraction, added to any normal law (on when the key is given)",
+}
+
+#: The cohesion sub-models and the ``set_contact`` keyword that switches each on.
+COHESION_KEYS: dict[str, str] = {
+    "constant": "cohesion_force",
+    "capillary": "bridge_volume",
+    "van_der_waals": "hamaker_constant",
+}
+
+
+def _k_h(meaning: str = "F = k_h sqrt(R* delta) delta") -> Param:
+    return Param("stiffness", "k_h", "Pa", "4/3 E* of the pair", meaning)
+
+
+def _hertz_damping() -> tuple[Param, Param]:
+    return (
+        Param(
+            "damping",
+            "gamma_n",
+            "1/(m s)",
+            "0 (elastic)",
+            "c(delta) = gamma_n m* sqrt(R* delta), as for hertz",
+        ),
+        Param(
+            "restitution",
+            "e",
+            "-",
+            "instead of damping",
+            "the Hertz mapping alpha(e); ignores the adhesion",
+        ),
+    )
+
 
 MODELS: tuple[Law, ...] = (
     Law(
@@ -174,6 +219,296 @@ MODELS: tuple[Law, ...] = (
         "Mindlin, J. Appl. Mech. 16, 259 (1949); LAMMPS gran/hertz/history (tangential part)",
         ("the force is k_t(delta) times the whole displacement xi (not incremental)",),
     ),
+    Law(
+        "normal",
+        "kuwabara_kono",
+        "F_n = max(k_h sqrt(R* delta) delta - (3/2) A k_h sqrt(R* delta) v_n, 0)",
+        (
+            _k_h(),
+            Param(
+                "dissipation_constant",
+                "A",
+                "s",
+                "required",
+                "dashpot (3/2) A k_h sqrt(R* delta); A = 0 is undamped Hertz",
+            ),
+        ),
+        "docs/laws/kuwabara_kono.md",
+        "Kuwabara & Kono, Jpn. J. Appl. Phys. 26, 1230 (1987); Brilliantov, Spahn, "
+        "Hertzsch & Poeschel, Phys. Rev. E 53, 5382 (1996); seed 004 (non-linear: "
+        "k~ = k_h sqrt(R*), c~ = (3/2) A k~)",
+        ("damping and restitution are refused; e falls with the impact speed, 1 - e ~ v^(1/5)",),
+    ),
+    Law(
+        "normal",
+        "hysteretic",
+        "F_n = f - c v_n, f = k1 delta (loading), k2 (delta - delta0) (unloading), "
+        ">= -kc delta; delta0 = (1 - k1/k2) delta_max",
+        (
+            Param("stiffness", "k1", "N/m", "required", "loading stiffness"),
+            Param(
+                "unloading_stiffness",
+                "k2",
+                "N/m",
+                "required",
+                "unloading and reloading stiffness, k2 >= k1",
+            ),
+            Param(
+                "adhesive_stiffness",
+                "kc",
+                "N/m",
+                "0 (no adhesion)",
+                "adhesive limit f >= -kc delta (Luding 2008)",
+            ),
+            Param("damping", "c", "kg/s", "0", "dashpot (not clamped)"),
+        ),
+        "docs/laws/hysteretic.md",
+        "Walton & Braun, J. Rheol. 30, 949 (1986); Luding, Granular Matter 10, 235 (2008); "
+        "seed 004 (hysteretic: k, k*)",
+        ("e = sqrt(k1/k2) for every speed without adhesion and damping; restitution is refused",),
+    ),
+    Law(
+        "normal",
+        "dmt",
+        "F_n = max(k_h sqrt(R* delta) delta - c(delta) v_n, 0) - 4 pi gamma R*  "
+        "(delta > 0; 0 apart)",
+        (
+            _k_h(),
+            Param(
+                "surface_energy",
+                "gamma",
+                "J/m^2",
+                "required",
+                "pull-off force 4 pi gamma R* while in contact",
+            ),
+            *_hertz_damping(),
+        ),
+        "docs/laws/dmt.md",
+        "Derjaguin, Muller & Toporov, J. Colloid Interface Sci. 53, 314 (1975); "
+        "LAMMPS pair granular, normal model dmt",
+        ("rests at delta_eq = (4 pi gamma sqrt(R*) / k_h)^(2/3) under no other load",),
+    ),
+    Law(
+        "normal",
+        "jkr",
+        "F_n = 4 E* a^3/(3 R*) - sqrt(8 pi w E* a^3), delta = a^2/R* - sqrt(2 pi w a/E*), "
+        "w = 2 gamma, E* = 3/4 k_h; held apart until delta_c",
+        (
+            _k_h("E* = 3/4 k_h enters the JKR relations"),
+            Param(
+                "surface_energy",
+                "gamma",
+                "J/m^2",
+                "required",
+                "work of adhesion w = 2 gamma; pull-off force (3/2) pi w R*",
+            ),
+            *_hertz_damping(),
+        ),
+        "docs/laws/jkr.md",
+        "Johnson, Kendall & Roberts, Proc. R. Soc. Lond. A 324, 301 (1971); "
+        "Johnson, Contact Mechanics (1985), sec. 5.5",
+        (
+            "the neck forms on contact and breaks at delta_c = -(3/4) (pi^2 w^2 R* / E*^2)^(1/3)",
+            "damping acts on the Hertz part 4 E* a^3/(3 R*); no capillary bridges with it",
+        ),
+    ),
+    Law(
+        "normal",
+        "fractional",
+        "F_n = max(k_h sqrt(R* delta) delta + c_f sqrt(delta) D^alpha delta, 0), D^alpha the "
+        "Caputo derivative from contact onset (L1 scheme)",
+        (
+            _k_h(),
+            Param(
+                "fractional_damping",
+                "c_f",
+                "N s^alpha m^-3/2",
+                "required",
+                "coefficient of the fractional term",
+            ),
+            Param(
+                "fractional_order",
+                "alpha",
+                "-",
+                "required",
+                "order in (0, 1]; 1 is the Kuwabara-Kono dashpot with c_f = (3/2) A k_h sqrt(R*)",
+            ),
+            Param(
+                "fractional_memory",
+                "L",
+                "steps",
+                "4000",
+                "overlap differences kept per contact (short memory)",
+            ),
+        ),
+        "docs/laws/fractional.md",
+        "seed 004 (fractional, non-linear form: k~ = k_h sqrt(R*), c~ = c_f, alpha); L1 "
+        "scheme: Oldham & Spanier, The Fractional Calculus (1974); short memory: Podlubny, "
+        "Fractional Differential Equations (1999)",
+        (
+            "cost and memory per contact grow with min(steps in contact, L)",
+            "damping and restitution are ignored (not refused)",
+        ),
+    ),
+    Law(
+        "cohesion",
+        "constant",
+        "F_n = F_n,law - F_c while delta > 0 (0 apart)",
+        (
+            Param("cohesion_force", "F_c", "N", "0", "the same for every pair"),
+            Param(
+                "cohesion_weight_ratio",
+                "K",
+                "-",
+                "none",
+                "scenario files only: F_c = K m_mean |g| (seed 003)",
+            ),
+        ),
+        "docs/laws/cohesion.md",
+        "seed 003 (cohesion as K times the particle weight)",
+        ("the Coulomb limit uses the repulsive part only",),
+    ),
+    Law(
+        "cohesion",
+        "capillary",
+        "F = 4 pi R* gamma cos(theta) / (1 + s/(2 d)), d = (s/2)(-1 + sqrt(1 + V/(pi R* s^2))), "
+        "0 <= s < (1 + theta/2) V^(1/3)",
+        (
+            Param("bridge_volume", "V", "m^3", "none (no bridges)", "liquid volume per bridge"),
+            Param(
+                "surface_tension",
+                "gamma",
+                "N/m",
+                "required with bridge_volume",
+                "liquid surface tension",
+            ),
+            Param("contact_angle", "theta", "degrees", "0", "wetting angle, in [0, 90)"),
+            Param(
+                "water_content",
+                "w",
+                "-",
+                "none",
+                "scenario files only: V = 2 w m_mean / (rho_l C), liquid mass per dry mass",
+            ),
+            Param(
+                "bridges_per_particle",
+                "C",
+                "-",
+                "6",
+                "scenario files only: bridges sharing one particle's liquid",
+            ),
+            Param(
+                "liquid_density",
+                "rho_l",
+                "kg/m^3",
+                "1000",
+                "scenario files only: with water_content",
+            ),
+        ),
+        "docs/laws/capillary.md",
+        "Rabinovich, Esayanur & Moudgil, Langmuir 21, 10992 (2005) (force); Lian, Thornton & "
+        "Adams, J. Colloid Interface Sci. 161, 138 (1993) (rupture distance)",
+        (
+            "a bridge forms on contact and holds until the rupture separation; in contact "
+            "F = 4 pi R* gamma cos(theta)",
+            "refused with the hysteretic and jkr laws",
+        ),
+    ),
+    Law(
+        "cohesion",
+        "van_der_waals",
+        "F = A R* / (6 max(s, s_min)^2) for s < s_cut (in contact s = s_min)",
+        (
+            Param("hamaker_constant", "A", "J", "none (off)", "Hamaker constant"),
+            Param(
+                "vdw_min_separation",
+                "s_min",
+                "m",
+                "4e-10",
+                "the force is held at its value at s_min below it",
+            ),
+            Param(
+                "vdw_cutoff",
+                "s_cut",
+                "m",
+                "required with hamaker_constant",
+                "no force beyond it; > s_min",
+            ),
+        ),
+        "docs/laws/van_der_waals.md",
+        "Hamaker, Physica 4, 1058 (1937) (sphere-sphere, s << R)",
+        ("acts between any two surfaces closer than s_cut, touched before or not",),
+    ),
+    Law(
+        "rolling",
+        "none",
+        "M_r = 0",
+        (),
+        "docs/laws/rolling.md",
+        "-",
+    ),
+    Law(
+        "rolling",
+        "constant",
+        "M_r = -mu_r R* F_rep w_r/|w_r|, w_r = (w_i - w_j) - ((w_i - w_j).n) n",
+        (
+            Param(
+                "rolling_friction",
+                "mu_r",
+                "-",
+                "0",
+                "rolling friction coefficient (a length mu_r R*)",
+            ),
+        ),
+        "docs/laws/rolling.md",
+        "Ai, Chen, Rotter & Ooi, Powder Technol. 206, 269 (2011), model A",
+        ("a rolling sphere on a plane decelerates at (5/7) mu_r g",),
+    ),
+    Law(
+        "rolling",
+        "spring",
+        "M_r = -k_r theta_r, |M_r| <= mu_r R* F_rep, theta_r = int w_r dt (rescaled at the cap)",
+        (
+            Param(
+                "rolling_stiffness",
+                "k_r",
+                "N m/rad",
+                "required",
+                "rolling spring",
+            ),
+            Param("rolling_friction", "mu_r", "-", "0", "the cap mu_r R* F_rep"),
+        ),
+        "docs/laws/rolling.md",
+        "Ai, Chen, Rotter & Ooi, Powder Technol. 206, 269 (2011), model C without its dashpot",
+        ("holds a sphere at rest on an incline with tan(theta) < mu_r",),
+    ),
+    Law(
+        "twisting",
+        "none",
+        "M_tw = 0",
+        (),
+        "docs/laws/twisting.md",
+        "-",
+    ),
+    Law(
+        "twisting",
+        "spring",
+        "M_tw = -k_tw theta_tw n, |M_tw| <= mu_tw R* F_rep, theta_tw = int (w_i - w_j).n dt",
+        (
+            Param(
+                "twisting_stiffness",
+                "k_tw",
+                "N m/rad",
+                "required",
+                "twisting spring",
+            ),
+            Param("twisting_friction", "mu_tw", "-", "0", "the cap mu_tw R* F_rep"),
+        ),
+        "docs/laws/twisting.md",
+        "the elastic-plastic spring of the rolling law about the normal (cf. LAMMPS pair "
+        "granular, twisting sds)",
+        ("a sphere spinning on a plane slows at (5/2) mu_tw g / R once sliding",),
+    ),
 )
 
 
@@ -188,8 +523,8 @@ def get_law(family: str, name: str) -> Law:
 def format_models() -> str:
     """A plain-text description of every law in :data:`MODELS`."""
     out: list[str] = []
-    for family in ("normal", "tangential"):
-        out.append(f"{family} laws (contact.{family} = ...)")
+    for family, heading in FAMILIES.items():
+        out.append(heading)
         out.append("=" * len(out[-1]))
         for law in (m for m in MODELS if m.family == family):
             out.append("")

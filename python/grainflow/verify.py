@@ -43,7 +43,16 @@ __all__ = [
     "Row",
     "Sphere",
     "benchmark",
+    "check_name",
+    "dissipation_measure",
+    "fractional_l1_impact",
+    "hysteretic_restitution",
+    "impact_ode",
+    "jkr_theory",
+    "kuwabara_kono_beta",
     "law_check",
+    "rabinovich_force",
+    "reduced_kuwabara_kono",
     "pair_properties",
     "reduced_hertz",
     "sliding_solution",
@@ -127,7 +136,9 @@ def estimate_contact_time(
     contact: Mapping[str, Any], body: Sphere, target: Sphere | Plane
 ) -> float:
     """Contact time of this impact from the law's closed form (s): the undamped Hertz time
-    at the impact speed, or the damped linear oscillator's half period."""
+    at the impact speed (every Hertz-type law: hertz, kuwabara_kono, dmt, jkr,
+    fractional), the damped linear oscillator's half period, or the hysteretic law's two
+    quarter periods."""
     p = pair_properties(body, target)
     ms, rs = p["m_star"], p["R_star"]
     if contact.get("normal", "hertz") == "linear":
@@ -138,6 +149,10 @@ def estimate_contact_time(
             c = float(contact.get("damping") or 0.0)
         tc = linear_restitution(k, c, ms)[1]
         return tc if math.isfinite(tc) else math.pi / math.sqrt(k / ms)
+    if contact.get("normal") == "hysteretic":
+        # a quarter period on the loading branch k1 and one on the unloading branch k2
+        k1, k2 = float(contact["stiffness"]), float(contact["unloading_stiffness"])
+        return 0.5 * math.pi * (math.sqrt(ms / k1) + math.sqrt(ms / k2))
     kh = contact.get("stiffness")
     es = p["E_star"] if kh is None else 0.75 * float(kh)
     return hertz_theory(es, rs, ms, _approach_speed(body, target))["t_c"]
@@ -516,6 +531,238 @@ def sliding_solution(
     }
 
 
+def impact_ode(
+    accel: Callable[[float, float], float], v0: float, h: float, t_max: float
+) -> dict[str, float]:
+    """A normal impact ``x'' = accel(x, x')`` from x = 0, x' = v0 > 0 (x the overlap), by
+    RK4 with step h until x returns to 0 (crossing interpolated) or t_max passes.
+
+    ``accel`` is called only with x >= 0 at the step points (the caller clamps inside it).
+    Returns ``e = -x'/v0`` at separation and ``t_c``; ``e = 0``, ``t_c = inf`` when the
+    bodies have not separated by ``t_max`` (stuck).
+    """
+    x, u, t = 0.0, float(v0), 0.0
+    while t < t_max:
+        k1x, k1u = u, accel(x, u)
+        k2x, k2u = u + 0.5 * h * k1u, accel(max(x + 0.5 * h * k1x, 0.0), u + 0.5 * h * k1u)
+        k3x, k3u = u + 0.5 * h * k2u, accel(max(x + 0.5 * h * k2x, 0.0), u + 0.5 * h * k2u)
+        k4x, k4u = u + h * k3u, accel(max(x + h * k3x, 0.0), u + h * k3u)
+        nx = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+        nu = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
+        if nx <= 0.0 and t > 0.0:
+            frac = x / (x - nx)
+            return {"e": -(u + frac * (nu - u)) / v0, "t_c": t + frac * h}
+        x, u, t = nx, nu, t + h
+    return {"e": 0.0, "t_c": math.inf}
+
+
+@functools.lru_cache(maxsize=64)
+def reduced_kuwabara_kono(beta: float, h: float = 2e-4) -> tuple[float, float]:
+    """Restitution and dimensionless contact time ``(e, tau_c)`` of the Kuwabara-Kono
+    impact in the units of :func:`reduced_hertz`:
+    ``x'' = -max(x^(3/2) + beta x^(1/2) x', 0)``, x(0) = 0, x'(0) = 1, with
+    ``beta = (3/2) A / T`` (:func:`kuwabara_kono_beta`; docs/laws/kuwabara_kono.md)."""
+
+    def acc(x: float, u: float) -> float:
+        return -max(x * math.sqrt(x) + beta * math.sqrt(x) * u, 0.0)
+
+    r = impact_ode(acc, 1.0, h, 200.0)
+    return r["e"], r["t_c"]
+
+
+def kuwabara_kono_beta(a: float, k_h: float, r_star: float, m_star: float, v: float) -> float:
+    """``beta = (3/2) A / T``, ``T = (m*^2 / (K^2 v))^(1/5)``, ``K = k_h sqrt(R*)``: the
+    one number of a Kuwabara-Kono impact at speed v (m/s), A in s, k_h in Pa."""
+    k = k_h * math.sqrt(r_star)
+    return 1.5 * a / (m_star**2 / (k**2 * v)) ** 0.2
+
+
+def fractional_l1_impact(
+    k_h: float,
+    c_f: float,
+    alpha: float,
+    r_star: float,
+    m_star: float,
+    v: float,
+    dt: float,
+    *,
+    memory: int = 4000,
+    gap_steps: float = 3.0,
+    max_steps: int = 10**6,
+) -> dict[str, float]:
+    """Restitution and contact time of the fractional law's two-body impact, solved here
+    independently of the engine, with the engine's time discretisation (same dt).
+
+    ``m* x'' = -max(k_h sqrt(R* x) x + c_f sqrt(x) D^alpha x, 0)`` for x > 0 (x the
+    overlap; 0 apart), ``D^alpha`` the Caputo derivative from contact onset by the L1
+    scheme: ``D^alpha x_n = dt^-alpha / Gamma(2 - alpha) sum_{k=0}^{n-1} b_k
+    (x_{n-k} - x_{n-k-1})``, ``b_k = (k+1)^(1-alpha) - k^(1-alpha)``, with x_0 = 0 at the
+    last step before the first positive overlap and only the last ``memory`` differences
+    kept. Time stepping: velocity Verlet (half kick, drift, force, half kick), the bodies
+    starting ``gap_steps`` steps apart as in :func:`measure_impact`. Returns
+    ``{"e", "t_c", "max_overlap"}``.
+    """
+    scale = dt**-alpha / math.gamma(2.0 - alpha)
+    kk = np.arange(memory, dtype=float)
+    b = (kk + 1.0) ** (1.0 - alpha) - kk ** (1.0 - alpha)
+    b[0] = 1.0
+    hist = np.zeros(max_steps + 2)  # overlaps since onset, x_0 = 0 first
+    nh = 0
+
+    def force(x: float) -> float:
+        nonlocal nh
+        if x <= 0.0:
+            nh = 0
+            return 0.0
+        if nh == 0:
+            nh = 1  # hist[0] = 0: the onset
+        lo = max(0, nh - memory)
+        older = np.diff(hist[lo:nh])[::-1]  # x_{n-1} - x_{n-2}, ... (newest first)
+        d = scale * (b[0] * (x - hist[nh - 1]) + float(b[1 : 1 + older.size] @ older))
+        hist[nh] = x
+        nh += 1
+        return max(k_h * math.sqrt(r_star * x) * x + c_f * math.sqrt(x) * d, 0.0)
+
+    x, u = -gap_steps * v * dt, v  # u = dx/dt
+    f = 0.0
+    t_prev, x_prev = 0.0, x
+    t_start = None
+    xmax = 0.0
+    for n in range(1, max_steps + 1):
+        u -= 0.5 * dt * f / m_star
+        x += dt * u
+        f = force(x)
+        u -= 0.5 * dt * f / m_star
+        t = n * dt
+        xmax = max(xmax, x)
+        if t_start is None and x > 0.0 >= x_prev:
+            t_start = t_prev + dt * (-x_prev) / (x - x_prev)
+        if t_start is not None and x <= 0.0 < x_prev:
+            t_end = t_prev + dt * x_prev / (x_prev - x)
+            # the force is 0 from this step on: u is the velocity after
+            return {"e": -u / v, "t_c": t_end - t_start, "max_overlap": xmax}
+        t_prev, x_prev = t, x
+    raise RuntimeError("the fractional impact did not end within max_steps")
+
+
+def jkr_theory(e_star: float, w: float, r_star: float) -> dict[str, float]:
+    """Closed forms of the JKR contact (Johnson, Kendall & Roberts 1971), work of adhesion
+    w (J/m^2): pull-off force ``-(3/2) pi w R*`` (N, under load control: the smallest
+    force), the separation overlap under displacement control
+    ``delta_c = -(3/4) (pi^2 w^2 R* / E*^2)^(1/3)`` (m), the force at zero overlap
+    ``-(4/3) pi w R*`` and the zero-load overlap ``a0^2/R* - sqrt(2 pi w a0/E*)`` with
+    ``a0^3 = 9 pi w R*^2 / (2 E*)``."""
+    a0 = (4.5 * math.pi * w * r_star**2 / e_star) ** (1.0 / 3.0)
+    return {
+        "f_pull_off": -1.5 * math.pi * w * r_star,
+        "delta_c": -0.75 * (math.pi**2 * w**2 * r_star / e_star**2) ** (1.0 / 3.0),
+        "f_zero_overlap": -4.0 / 3.0 * math.pi * w * r_star,
+        "delta_zero_load": a0**2 / r_star - math.sqrt(2.0 * math.pi * w * a0 / e_star),
+    }
+
+
+def rabinovich_force(s: float, r_star: float, gamma_cos: float, volume: float) -> float:
+    """Capillary force (N, attractive) of a bridge of volume V (m^3) at surface separation
+    s >= 0 (m), Rabinovich et al., Langmuir 21, 10992 (2005), with the Derjaguin radius
+    R*: ``4 pi R* gamma cos(theta) / (1 + s/(2 d))``,
+    ``d = (s/2)(-1 + sqrt(1 + V/(pi R* s^2)))``."""
+    f0 = 4.0 * math.pi * r_star * gamma_cos
+    if s <= 0.0:
+        return f0
+    d = 0.5 * s * (-1.0 + math.sqrt(1.0 + volume / (math.pi * r_star * s * s)))
+    return f0 / (1.0 + s / (2.0 * d))
+
+
+def dissipation_measure(
+    law_params: Mapping[str, Any],
+    n_contacts: int,
+    *,
+    radius: float = 1.5e-3,
+    mass: float = 1.414e-5,
+    u_imp: float = -0.5,
+    youngs_modulus: float = 7e10,
+    poisson_ratio: float = 0.25,
+    steps_per_contact: int = 2000,
+    dt: float | None = None,
+) -> dict[str, Any]:
+    """Seed 004's measure of the impact energy dissipated over ``n_contacts`` contacts:
+    ``epsilon = 1 - e_eff^2``, ``e_eff = sqrt(sum_k u_a,k^2) / (sqrt(n) |u_imp|)``, where
+    ``u_a,k`` is the rebound speed of contact k and ``u_imp`` the first impact speed.
+
+    One particle (default seed 004's: r = 1.5 mm, m = 1.414e-5 kg, so rho = m / (4/3 pi
+    r^3), u_imp = -0.5 m/s) bounces between two parallel walls of its own material with no
+    gravity: the rebound of contact k is the impact of contact k + 1, as for a particle
+    bouncing on a floor, where the flight returns it at its rebound speed. The walls stand
+    half a contact time of flight (at |u_imp|) apart beyond the particle. ``law_params``
+    are ``Simulation.set_contact`` keywords; dt is t_c/steps_per_contact at |u_imp|
+    (:func:`estimate_contact_time`) unless given.
+
+    Returns ``{"epsilon", "e_eff", "impact_speeds", "rebound_speeds", "dt"}``. With a
+    restitution e that does not depend on speed, contact k rebounds at e^k |u_imp|, so
+    ``epsilon = 1 - (1/n) sum_{k=1..n} e^(2k)``, which is ``1 - e^2`` for n = 1.
+    """
+    if n_contacts < 1:
+        raise ValueError(f"n_contacts must be at least 1, got {n_contacts}")
+    if u_imp == 0.0:
+        raise ValueError("u_imp must not be 0")
+    density = mass / (4.0 / 3.0 * math.pi * radius**3)
+    mat = Material("particle", density, youngs_modulus, poisson_ratio)
+    body = Sphere(mat, radius, (0.0, 0.0, -abs(u_imp)))
+    t_c = estimate_contact_time(law_params, body, Plane(mat))
+    if dt is None:
+        dt = t_c / steps_per_contact
+    gap = 0.5 * abs(u_imp) * t_c
+    height = 2.0 * radius + gap
+    size = 10.0 * radius + height
+    sim = Simulation(3, (-size, -size, -size), (size, size, size), dt=dt, threads=1)
+    sim.add_material(mat.name, density, youngs_modulus, poisson_ratio)
+    sim.set_contact(**dict(law_params))
+    sim.add_wall([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], mat.name)
+    sim.add_wall([0.0, 0.0, height], [0.0, 0.0, -1.0], mat.name)
+    sim.add_particles(radius, [[0.0, 0.0, radius + 0.5 * gap]], [[0.0, 0.0, u_imp]])
+    sim.prepare()
+
+    def overlap() -> float:
+        z = float(sim.positions[0, 2])
+        return max(radius - z, radius - (height - z))
+
+    impacts: list[float] = []
+    rebounds: list[float] = []
+    for _ in range(n_contacts):
+        # free flight in one engine call up to a few steps before the touch
+        v = abs(float(sim.velocities[0, 2]))
+        if v == 0.0:
+            break
+        free = int(-overlap() / (v * dt)) - 3
+        if free > 0:
+            sim.run_steps(free)
+        impacts.append(abs(float(sim.velocities[0, 2])))
+        d_prev = overlap()
+        touched = False
+        for _ in range(200 * steps_per_contact):
+            sim.run_steps(1)
+            d = overlap()
+            touched = touched or d > 0.0
+            if touched and d <= 0.0 < d_prev:
+                break
+            d_prev = d
+        else:
+            break  # stuck: no rebound
+        sim.run_steps(2)
+        rebounds.append(abs(float(sim.velocities[0, 2])))
+    n = len(rebounds)
+    e_eff = math.sqrt(sum(u * u for u in rebounds) / n_contacts) / abs(u_imp)
+    if n < n_contacts:
+        rebounds += [0.0] * (n_contacts - n)
+    return {
+        "epsilon": 1.0 - e_eff**2,
+        "e_eff": e_eff,
+        "impact_speeds": impacts,
+        "rebound_speeds": rebounds,
+        "dt": dt,
+    }
+
+
 # ====================================================================== rows
 @dataclass(frozen=True)
 class Row:
@@ -624,8 +871,14 @@ def benchmark(name: str) -> Callable[[Check], Check]:
     return deco
 
 
+def check_name(family: str, name: str) -> str:
+    """The test name of a law's checks: ``law_<name>`` for the normal and tangential laws,
+    ``law_<family>_<name>`` for the others (rolling, twisting, cohesion)."""
+    return f"law_{name}" if family in ("normal", "tangential") else f"law_{family}_{name}"
+
+
 def law_check(family: str, name: str) -> Callable[[Check], Check]:
-    """Register the checks of the law ``family``/``name`` (test name ``law_<name>``)."""
+    """Register the checks of the law ``family``/``name`` (test name :func:`check_name`)."""
 
     def deco(f: Check) -> Check:
         LAW_CHECKS[(family, name)] = f
@@ -653,6 +906,11 @@ _LINEAR_SPC = 4000
 # A damped sticking contact releases its tangential spring when F_n reaches 0, at a step:
 # the final slip scatters by about 0.3 % at t_c/1000 and 2 % at t_c/400.
 _NOSLIP_SPC = 2000
+# The Kuwabara-Kono dashpot sees the half-step velocity too: t_c/2000 keeps its
+# restitution within 1e-3 of the exact solution.
+_KK_SPC = 2000
+# Seed 004 prints e_r = 0,8: half a unit of its last digit is 0.05, 6.25 % of 0.8.
+_SEED_E_TOL = 0.05 / 0.8
 
 
 def _plane(m: Material) -> Plane:
@@ -1607,6 +1865,735 @@ def _law_mindlin(ctx: _Ctx) -> list[Row]:
     return rows.rows
 
 
+# ---------------------------------------------------------------- normal laws after hertz
+_SOFT = Material("soft", 2500.0, 1e7, 0.3)  # for the adhesive laws: adhesion matters
+
+
+def _e_star(m: Material, other: Material | None = None) -> float:
+    o = m if other is None else other
+    return effective_youngs(m.youngs_modulus, m.poisson_ratio, o.youngs_modulus, o.poisson_ratio)
+
+
+def _on_plane(
+    contact: Mapping[str, Any],
+    r: float,
+    mat: Material = _SOFT,
+    *,
+    overlap: float = 0.0,
+    velocity: Sequence[float] = (0.0, 0.0, 0.0),
+    omega: Sequence[float] = (0.0, 0.0, 0.0),
+    gravity: float = 0.0,
+    frozen: bool = False,
+    dt: float | None = None,
+) -> Simulation:
+    """One sphere of radius r on the plane z = 0 (its own material), with an initial
+    overlap (negative: a gap), in a box periodic in x and y; gravity along -z."""
+    size = 40.0 * r
+    sim = Simulation(
+        3,
+        (-size, -size, -size),
+        (size, size, size),
+        (True, True, False),
+        gravity=(0.0, 0.0, -gravity),
+        dt=dt,
+        threads=1,
+    )
+    sim.add_material(mat.name, mat.density, mat.youngs_modulus, mat.poisson_ratio)
+    sim.set_contact(**dict(contact))
+    sim.add_wall([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], mat.name)
+    sim.add_particles(r, [[0.0, 0.0, r - overlap]], [velocity], [omega], frozen=frozen)
+    return sim
+
+
+@law_check("normal", "kuwabara_kono")
+def _law_kuwabara_kono(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_kuwabara_kono")
+    a = 1e-6  # s
+    es = []
+    series = []
+    for v in (0.05, 0.5):
+        b, t = _pair(v)
+        p = pair_properties(b, t)
+        kh = 4.0 / 3.0 * p["E_star"]
+        imp = measure_impact(
+            {"normal": "kuwabara_kono", "dissipation_constant": a},
+            b,
+            t,
+            steps_per_contact=_KK_SPC,
+        )
+        beta = kuwabara_kono_beta(a, kh, p["R_star"], p["m_star"], v)
+        e_ref, tau_c = reduced_kuwabara_kono(beta)
+        t_unit = (p["m_star"] ** 2 / ((kh * math.sqrt(p["R_star"])) ** 2 * v)) ** 0.2
+        rows.close(
+            f"{v:g} m/s (beta = {beta:.3f}): e vs its equation (RK4)", e_ref, imp.restitution, 2e-3
+        )
+        rows.close(
+            f"{v:g} m/s: contact time (s) vs its equation", tau_c * t_unit, imp.contact_time, 2e-3
+        )
+        es.append(imp.restitution)
+        series.append(
+            {"x": imp.time * 1e6, "y": imp.force_normal / imp.max_force, "label": f"{v:g} m/s"}
+        )
+    rows.bound("e(0.5 m/s) < e(0.05 m/s) (falls with speed)", es[0], es[1], above=False, scale=1.0)
+    # docs/laws/kuwabara_kono.md table, by this module's own RK4 of the reduced equation
+    for beta, e in ((0.01, 0.9885), (0.2, 0.8010), (1.0, 0.3939)):
+        rows.close(
+            f"reduced equation: e(beta = {beta:g}) (docs table)",
+            e,
+            reduced_kuwabara_kono(beta)[0],
+            1e-3,
+        )
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": f"Kuwabara-Kono, A = {a:g} s",
+                "xlabel": "t (us)",
+                "ylabel": "F_n / F_max",
+                "series": series,
+            }
+        ],
+    )
+    return rows.rows
+
+
+def _hysteretic_time(k1: float, k2: float, m_star: float, v: float) -> float:
+    """Contact time (overlap > 0) of the undamped hysteretic law without adhesion: a
+    quarter period on each branch, then the drift through delta0 at e v."""
+    e = math.sqrt(k1 / k2)
+    d0 = (1.0 - k1 / k2) * v * math.sqrt(m_star / k1)
+    return 0.5 * math.pi * (math.sqrt(m_star / k1) + math.sqrt(m_star / k2)) + d0 / (e * v)
+
+
+def hysteretic_restitution(k1: float, k2: float, kc: float = 0.0) -> float:
+    """Restitution of the hysteretic law (Luding 2008) without damping, any speed: the
+    unloading branch returns (k1/k2) of the loading energy, and the adhesive branch takes
+    (1/2) kc delta* delta0 of it, delta0 = (1 - k1/k2) delta_max,
+    delta* = k2 delta0/(k2 + kc): ``e^2 = k1/k2 - kc k2 (1 - k1/k2)^2 / (k1 (k2 + kc))``."""
+    q = k1 / k2
+    return math.sqrt(q - kc * k2 * (1.0 - q) ** 2 / (k1 * (k2 + kc)))
+
+
+@law_check("normal", "hysteretic")
+def _law_hysteretic(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_hysteretic")
+    k1, k2 = _K, _K / 0.64  # e = 0.8
+    series = []
+    for v in (0.05, 0.5):
+        b, t = _pair(v)
+        ms = pair_properties(b, t)["m_star"]
+        contact = {"normal": "hysteretic", "stiffness": k1, "unloading_stiffness": k2}
+        imp = measure_impact(contact, b, t, steps_per_contact=_LINEAR_SPC)
+        rows.close(f"{v:g} m/s: e = sqrt(k1/k2)", math.sqrt(k1 / k2), imp.restitution, 1e-3)
+        rows.close(
+            f"{v:g} m/s: contact time (s), two quarter periods + drift through delta0",
+            _hysteretic_time(k1, k2, ms, v),
+            imp.contact_time,
+            2e-3,
+        )
+        series.append({"x": imp.overlap * 1e6, "y": imp.force_normal, "label": f"{v:g} m/s"})
+    kc = 0.1 * k1
+    b, t = _pair(0.1)
+    imp = measure_impact(
+        {
+            "normal": "hysteretic",
+            "stiffness": k1,
+            "unloading_stiffness": k2,
+            "adhesive_stiffness": kc,
+        },
+        b,
+        t,
+        steps_per_contact=_LINEAR_SPC,
+    )
+    rows.close(
+        "kc = 0.1 k1: e vs the energy of the branches",
+        hysteretic_restitution(k1, k2, kc),
+        imp.restitution,
+        1e-3,
+    )
+    series.append({"x": imp.overlap * 1e6, "y": imp.force_normal, "label": "kc = 0.1 k1"})
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": "hysteretic: force vs overlap",
+                "xlabel": "overlap (um)",
+                "ylabel": "F_n (N)",
+                "series": series,
+            }
+        ],
+    )
+    return rows.rows
+
+
+def _settle(sim: Simulation, duration: float) -> float:
+    """Run for duration (s); return the overlap of the sphere with the plane z = 0."""
+    sim.run(duration)
+    return float(sim.radii[0] - sim.positions[0, 2])
+
+
+@law_check("normal", "dmt")
+def _law_dmt(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_dmt")
+    gamma, r = 0.05, 2.5e-3
+    k = 4.0 / 3.0 * _e_star(_SOFT) * math.sqrt(r)  # rigid-free plane: the same material
+    f_off = 4.0 * math.pi * gamma * r
+    sim = _on_plane({"normal": "dmt", "surface_energy": gamma, "restitution": 0.3}, r, overlap=1e-7)
+    rows.close(
+        "no load: equilibrium overlap (m), K delta^(3/2) = 4 pi gamma R*",
+        (f_off / k) ** (2.0 / 3.0),
+        _settle(sim, 0.05),
+        1e-3,
+    )
+    # a damped impact on the plane: the engine against this module's RK4 of the law
+    e_set, v = 0.7, 0.05
+    body = Sphere(_SOFT, r, (0, 0, -v))
+    plane = Plane(_SOFT)
+    ms = body.mass
+    alpha = hertz_alpha(e_set)
+    contact = {"normal": "dmt", "surface_energy": gamma, "restitution": e_set}
+    imp = measure_impact(contact, body, plane, steps_per_contact=_KK_SPC)
+
+    def acc(x: float, u: float) -> float:
+        ks = k * math.sqrt(x)
+        return -(max(ks * x + alpha * math.sqrt(ms * ks) * u, 0.0) - f_off) / ms
+
+    tc = estimate_contact_time(contact, body, plane)
+    ref = impact_ode(acc, v, tc / 4000, 50 * tc)
+    rows.close(
+        f"impact at {v:g} m/s, restitution = {e_set:g}: e vs its equation (RK4)",
+        ref["e"],
+        imp.restitution,
+        5e-3,
+    )
+    rows.bound(
+        f"impact at {v:g} m/s: e < {e_set:g} (adhesion takes energy)",
+        e_set,
+        imp.restitution,
+        above=False,
+        scale=1.0,
+    )
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": "DMT impact on a plane",
+                "xlabel": "overlap (um)",
+                "ylabel": "F_n (mN)",
+                "series": [{"x": imp.overlap * 1e6, "y": imp.force_normal * 1e3}],
+            }
+        ],
+    )
+    return rows.rows
+
+
+@law_check("normal", "jkr")
+def _law_jkr(ctx: _Ctx) -> list[Row]:
+    """A frozen sphere drawn slowly off the plane (displacement control, no damping: the
+    static JKR curve)."""
+    rows = _Rows("law_jkr")
+    gamma, r, v, dt = 0.05, 1e-3, 0.01, 1e-7
+    w = 2.0 * gamma
+    th = jkr_theory(_e_star(_SOFT), w, r)
+    d0 = 2e-6
+    sim = _on_plane(
+        {"normal": "jkr", "surface_energy": gamma},
+        r,
+        overlap=d0,
+        velocity=(0, 0, v),
+        frozen=True,
+        dt=dt,
+    )
+    sim.prepare()
+    n = int((d0 - 1.3 * th["delta_c"]) / (v * dt))
+    path = np.empty((n, 2))
+    for k in range(n):
+        sim.run_steps(1)
+        path[k] = (r - sim.positions[0, 2], sim.array("force")[0, 2])
+    rows.close(
+        "pull-off force (N): min F = -(3/2) pi w R*",
+        th["f_pull_off"],
+        float(path[:, 1].min()),
+        1e-3,
+    )
+    attached = path[path[:, 1] != 0.0]
+    step = v * dt
+    rows.close(
+        "separation overlap delta_c (m): last attached overlap",
+        th["delta_c"],
+        float(attached[:, 0].min()),
+        step / abs(th["delta_c"]) + 1e-4,
+    )
+    # force at delta = 0, interpolated along the path (descending overlap)
+    i = int(np.argmax(path[:, 0] <= 0.0))
+    d1, f1 = path[i - 1]
+    d2, f2 = path[i]
+    f0 = f1 + (f2 - f1) * d1 / (d1 - d2)
+    rows.close("force at zero overlap (N) = -(4/3) pi w R*", th["f_zero_overlap"], f0, 1e-3)
+    rows.close(
+        "force after the neck broke (N)",
+        0.0,
+        float(path[-1, 1]),
+        1e-12,
+        scale=abs(th["f_pull_off"]),
+    )
+    # a damped sphere left on the plane comes to rest at the zero-load overlap
+    rest = _on_plane(
+        {"normal": "jkr", "surface_energy": gamma, "restitution": 0.3}, r, overlap=1e-7
+    )
+    rows.close(
+        "zero-load overlap (m), a0^3 = 9 pi w R*^2/(2 E*)",
+        th["delta_zero_load"],
+        _settle(rest, 0.02),
+        2e-3,
+    )
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": "JKR, displacement control",
+                "xlabel": "overlap (um)",
+                "ylabel": "F_n (mN)",
+                "series": [{"x": path[:, 0] * 1e6, "y": path[:, 1] * 1e3}],
+            }
+        ],
+    )
+    return rows.rows
+
+
+@law_check("normal", "fractional")
+def _law_fractional(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_fractional")
+    # (a) alpha = 1: D^1 delta = d(delta)/dt, so c_f sqrt(delta) d(delta)/dt is the
+    # Kuwabara-Kono dashpot (3/2) A k_h sqrt(R*) sqrt(delta) d(delta)/dt: A = c_f / (1.5 k_h
+    # sqrt(R*)). The L1 difference (delta_n - delta_{n-1})/dt is the half-step velocity
+    # of velocity Verlet, which the kuwabara_kono law uses.
+    a = 1e-6
+    v = 0.05
+    b, t = _pair(v)
+    p = pair_properties(b, t)
+    kh, rs, ms = 4.0 / 3.0 * p["E_star"], p["R_star"], p["m_star"]
+    c1 = 1.5 * a * kh * math.sqrt(rs)
+    one = {"normal": "fractional", "fractional_order": 1.0, "fractional_damping": c1}
+    imp1 = measure_impact(one, b, t, steps_per_contact=_KK_SPC)
+    kk = measure_impact(
+        {"normal": "kuwabara_kono", "dissipation_constant": a}, b, t, steps_per_contact=_KK_SPC
+    )
+    e_kk = reduced_kuwabara_kono(kuwabara_kono_beta(a, kh, rs, ms, v))[0]
+    rows.close(
+        f"alpha = 1, c_f = (3/2) A k_h sqrt(R*), A = {a:g} s: e vs Kuwabara-Kono (RK4)",
+        e_kk,
+        imp1.restitution,
+        2e-3,
+    )
+    rows.close(
+        "alpha = 1: e vs the engine's kuwabara_kono law (same dt)",
+        kk.restitution,
+        imp1.restitution,
+        1e-6,
+    )
+    # (b) alpha in (0, 1): against this module's own L1 solution at the same dt
+    v = 0.1
+    b, t = _pair(v)
+    series = []
+    cases = ctx.pick(
+        ((0.5, 1e6, 4000), (0.2, 3e7, 4000), (0.5, 1e6, 100)), ((0.5, 1e6, 4000), (0.5, 1e6, 100))
+    )
+    for alpha, cf, mem in cases:
+        contact = {
+            "normal": "fractional",
+            "fractional_order": alpha,
+            "fractional_damping": cf,
+            "fractional_memory": mem,
+        }
+        imp = measure_impact(contact, b, t, steps_per_contact=ctx.spc(2000, 400))
+        ref = fractional_l1_impact(kh, cf, alpha, rs, ms, v, imp.dt, memory=mem)
+        label = f"alpha = {alpha:g}, c_f = {cf:g}, L = {mem}"
+        rows.close(f"{label}: e vs own L1 solution (same dt)", ref["e"], imp.restitution, 1e-6)
+        rows.close(
+            f"{label}: contact time (s) vs own L1 solution", ref["t_c"], imp.contact_time, 1e-6
+        )
+        if mem == 4000:
+            fine = fractional_l1_impact(kh, cf, alpha, rs, ms, v, imp.dt / 5, memory=5 * mem)
+            rows.close(
+                f"{label}: e vs own L1 solution at dt/5 (converged)",
+                fine["e"],
+                imp.restitution,
+                1e-3,
+            )
+            series.append(
+                {"x": imp.time * 1e6, "y": imp.force_normal, "label": f"alpha = {alpha:g}"}
+            )
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": "fractional law, 0.1 m/s",
+                "xlabel": "t (us)",
+                "ylabel": "F_n (N)",
+                "series": series,
+            }
+        ],
+    )
+    return rows.rows
+
+
+# ---------------------------------------------------------------- cohesion, attraction
+@law_check("cohesion", "constant")
+def _law_cohesion_constant(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_cohesion_constant")
+    fc, r = 1e-3, 2.5e-3
+    k_lin = 1e4
+    for normal, extra, ref in (
+        ("hertz", {}, (fc / (4.0 / 3.0 * _e_star(_SOFT) * math.sqrt(r))) ** (2.0 / 3.0)),
+        ("linear", {"stiffness": k_lin}, fc / k_lin),
+    ):
+        sim = _on_plane(
+            {"normal": normal, "cohesion_force": fc, "restitution": 0.3, **extra}, r, overlap=1e-7
+        )
+        rows.close(
+            f"{normal}: balance overlap (m), F_law(delta) = F_c", ref, _settle(sim, 0.05), 1e-3
+        )
+    from grainflow.scenario import parse_scenario
+
+    text = (
+        "duration = 0.001\n[domain]\nlo = [0, 0, 0]\nhi = [0.01, 0.01, 0.01]\n"
+        "[gravity]\nacceleration = [0, 0, -9.81]\n"
+        '[[materials]]\nname = "a"\ndensity = 2500.0\nyoungs_modulus = 1e7\n'
+        '[contact]\nnormal = "hertz"\nrestitution = 0.5\ncohesion_weight_ratio = 20\n'
+        '[[particles]]\nkind = "list"\nradius = [0.001]\nposition = [[0.005, 0.005, 0.005]]\n'
+    )
+    sc = parse_scenario(text)
+    m = 2500.0 * 4.0 / 3.0 * math.pi * 1e-9
+    rows.close(
+        "cohesion_weight_ratio = 20: F_c = K m g (N)",
+        20 * m * 9.81,
+        sc.sim.contact["cohesion_force"],
+        1e-12,
+    )
+    return rows.rows
+
+
+def _frozen_pair(gap: float, r: float, v_apart: float, dt: float, **contact: Any) -> Simulation:
+    """Two frozen spheres of radius r, the second receding at v_apart along +x."""
+    size = 40.0 * r
+    sim = Simulation(3, (-size, -size, -size), (size, size, size), dt=dt, threads=1)
+    sim.add_material(_SOFT.name, _SOFT.density, _SOFT.youngs_modulus, _SOFT.poisson_ratio)
+    sim.set_contact("hertz", restitution=0.5, **contact)
+    sim.add_particles(
+        r, [[0.0, 0.0, 0.0], [2 * r + gap, 0.0, 0.0]], [[0, 0, 0], [v_apart, 0, 0]], frozen=True
+    )
+    return sim
+
+
+@law_check("cohesion", "capillary")
+def _law_cohesion_capillary(ctx: _Ctx) -> list[Row]:
+    """Two frozen spheres (r = 1 mm) start in contact, so the bridge forms, then one
+    recedes at 0.1 m/s: the force on the other against Rabinovich (2005) step by step."""
+    rows = _Rows("law_cohesion_capillary")
+    gamma, theta, vol, r, v, dt = 0.0725, 20.0, 1e-12, 1e-3, 0.1, 1e-6  # water
+    th = math.radians(theta)
+    s_rupt = (1.0 + 0.5 * th) * vol ** (1.0 / 3.0)
+    rs = 0.5 * r
+    keys = {"surface_tension": gamma, "contact_angle": theta, "bridge_volume": vol}
+    sim = _frozen_pair(-1e-6, r, v, dt, **keys)
+    sim.prepare()
+    n = int((1e-6 + 1.1 * s_rupt) / (v * dt))
+    path = np.empty((n, 2))
+    for k in range(n):
+        sim.run_steps(1)
+        x = sim.positions
+        path[k] = (float(x[1, 0] - x[0, 0] - 2 * r), float(sim.array("force")[0, 0]))
+    gc = gamma * math.cos(th)
+    for frac in (0.05, 0.3, 0.9):
+        k = int(np.argmin(np.abs(path[:, 0] - frac * s_rupt)))
+        s = path[k, 0]
+        rows.close(
+            f"force (N) at s = {s / s_rupt:.2f} s_rupt vs Rabinovich",
+            rabinovich_force(s, rs, gc, vol),
+            path[k, 1],
+            1e-9,
+        )
+    held = path[(path[:, 0] > 0) & (path[:, 1] != 0.0)]
+    rows.close(
+        "rupture (m): the last separation with a bridge vs (1 + theta/2) V^(1/3)",
+        s_rupt,
+        float(held[:, 0].max()),
+        v * dt / s_rupt,
+    )
+    rows.close(
+        "force (N) after rupture", 0.0, float(path[-1, 1]), 1e-12, scale=4 * math.pi * rs * gc
+    )
+    never = _frozen_pair(0.5 * s_rupt, r, 0.0, dt, **keys)
+    never.run_steps(3)
+    rows.close(
+        "a pair that never touched: force (N) at 0.5 s_rupt",
+        0.0,
+        float(never.array("force")[0, 0]),
+        1e-12,
+        scale=4 * math.pi * rs * gc,
+    )
+    s_axis = np.linspace(1e-9, s_rupt, 200)
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": "capillary bridge, V = 1e-12 m^3, theta = 20 deg",
+                "xlabel": "s (um)",
+                "ylabel": "F (mN)",
+                "series": [
+                    {"x": path[:, 0] * 1e6, "y": path[:, 1] * 1e3, "label": "engine"},
+                    {
+                        "x": s_axis * 1e6,
+                        "y": [rabinovich_force(s, rs, gc, vol) * 1e3 for s in s_axis],
+                        "style": "k:",
+                        "label": "Rabinovich",
+                    },
+                ],
+            }
+        ],
+    )
+    return rows.rows
+
+
+@law_check("cohesion", "van_der_waals")
+def _law_cohesion_van_der_waals(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_cohesion_van_der_waals")
+    a, cut, smin, r = 1e-19, 1e-6, 4e-10, 1e-3
+    rs = 0.5 * r
+    for gap, ref, label in (
+        (1e-7, a * rs / (6 * 1e-7**2), "A R*/(6 s^2)"),
+        (1e-8, a * rs / (6 * 1e-8**2), "A R*/(6 s^2)"),
+        (2e-10, a * rs / (6 * smin**2), "below s_min: A R*/(6 s_min^2)"),
+    ):
+        sim = _frozen_pair(gap, r, 0.0, 1e-6, hamaker_constant=a, vdw_cutoff=cut)
+        sim.run_steps(1)
+        rows.close(
+            f"s = {gap:g} m: force (N) = {label}", ref, float(sim.array("force")[0, 0]), 1e-9
+        )
+    sim = _frozen_pair(2e-6, r, 0.0, 1e-6, hamaker_constant=a, vdw_cutoff=cut)
+    sim.run_steps(1)
+    rows.close(
+        "s = 2e-6 m (beyond the cut-off): force (N)",
+        0.0,
+        float(sim.array("force")[0, 0]),
+        1e-12,
+        scale=a * rs / (6 * cut**2),
+    )
+    return rows.rows
+
+
+# ---------------------------------------------------------------- rolling, twisting
+_G = 9.81
+
+
+def _rolling_rate(ctx: _Ctx, rolling: str, mu_r: float, **extra: Any) -> float:
+    """dv/dt (m/s^2) of a sphere (r = 1 mm) rolling without slip at 0.2 m/s on a plane
+    (hertz, restitution 0.5, mindlin, mu = 0.5, g = 9.81), after 20 ms of settling."""
+    r = 1e-3
+    contact = {
+        "normal": "hertz",
+        "restitution": 0.5,
+        "tangential": "mindlin",
+        "friction": 0.5,
+        "rolling": rolling,
+        "rolling_friction": mu_r,
+        **extra,
+    }
+    sim = _on_plane(
+        contact, r, overlap=2e-7, velocity=(0.2, 0, 0), omega=(0, 0.2 / r, 0), gravity=_G
+    )
+    sim.run(0.02)
+    v1, t1 = float(sim.velocities[0, 0]), sim.time
+    sim.run(0.05 if ctx.quick else 0.1)
+    return (float(sim.velocities[0, 0]) - v1) / (sim.time - t1)
+
+
+@law_check("rolling", "none")
+def _law_rolling_none(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_rolling_none")
+    rows.close(
+        "rolling sphere: dv/dt (m/s^2), scale g",
+        0.0,
+        _rolling_rate(ctx, "none", 0.0),
+        1e-4,
+        scale=_G,
+    )
+    return rows.rows
+
+
+@law_check("rolling", "constant")
+def _law_rolling_constant(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_rolling_constant")
+    mu_r = 0.05
+    rows.close(
+        f"mu_r = {mu_r:g}: dv/dt (m/s^2) = -(5/7) mu_r g",
+        -5.0 / 7.0 * mu_r * _G,
+        _rolling_rate(ctx, "constant", mu_r),
+        0.02,
+    )
+    return rows.rows
+
+
+@law_check("rolling", "spring")
+def _law_rolling_spring(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_rolling_spring")
+    mu_r = 0.05
+    rows.close(
+        f"mu_r = {mu_r:g}, k_r = 1e-4 N m/rad (plastic): dv/dt (m/s^2) = -(5/7) mu_r g",
+        -5.0 / 7.0 * mu_r * _G,
+        _rolling_rate(ctx, "spring", mu_r, rolling_stiffness=1e-4),
+        0.02,
+    )
+    return rows.rows
+
+
+def _twist_rate(twisting: str, mu_tw: float, **extra: Any) -> float:
+    """dw_z/dt (rad/s^2) of a sphere (r = 1 mm) spinning at 50 rad/s about the normal of
+    a plane under gravity, after 5 ms."""
+    r = 1e-3
+    contact = {
+        "normal": "hertz",
+        "restitution": 0.5,
+        "tangential": "mindlin",
+        "friction": 0.5,
+        "twisting": twisting,
+        "twisting_friction": mu_tw,
+        **extra,
+    }
+    sim = _on_plane(contact, r, overlap=2e-7, omega=(0, 0, 50.0), gravity=_G)
+    sim.run(0.005)
+    w1, t1 = float(sim.angular_velocities[0, 2]), sim.time
+    sim.run(0.005)
+    return (float(sim.angular_velocities[0, 2]) - w1) / (sim.time - t1)
+
+
+@law_check("twisting", "none")
+def _law_twisting_none(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_twisting_none")
+    rows.close(
+        "spin about the normal: dw/dt (rad/s^2), scale g/R",
+        0.0,
+        _twist_rate("none", 0.0),
+        1e-6,
+        scale=_G / 1e-3,
+    )
+    return rows.rows
+
+
+@law_check("twisting", "spring")
+def _law_twisting_spring(ctx: _Ctx) -> list[Row]:
+    rows = _Rows("law_twisting_spring")
+    mu_tw, r = 0.1, 1e-3
+    rows.close(
+        f"mu_tw = {mu_tw:g}, k_tw = 1e-5 N m/rad (sliding): dw/dt (rad/s^2) = -(5/2) mu_tw g / R",
+        -2.5 * mu_tw * _G / r,
+        _twist_rate("spring", mu_tw, twisting_stiffness=1e-5),
+        0.02,
+    )
+    return rows.rows
+
+
+# ====================================================================== seed 004, models
+def _seed004_pair(v: float = 1.0) -> tuple[Sphere, Sphere]:
+    glass = Material("glass", 2700.0, 1e8, 0.3)
+    return Sphere(glass, 2.5e-3, (0, 0, -v / 2)), Sphere(glass, 2.5e-3, (0, 0, v / 2))
+
+
+@benchmark("seed004_models")
+def _seed004_models(ctx: _Ctx) -> list[Row]:
+    """Seed 004's glass pair (rho = 2700, r = 2.5 mm, impact speed 1 m/s, read as the
+    relative normal speed) with its non-linear and hysteretic coefficients, which the
+    seed says all give e_r = 0.8 (and t_coll = 5.98e-5 s, see docs/verify.md)."""
+    rows = _Rows("seed004_models")
+    b, t = _seed004_pair()
+    p = pair_properties(b, t)
+    rs, ms = p["R_star"], p["m_star"]
+    # non-linear: F = k~ delta^(3/2) + c~ delta^(1/2) d(delta)/dt, our kuwabara_kono with
+    # k_h = k~/sqrt(R*) and (3/2) A k_h sqrt(R*) = c~, A = c~/(1.5 k~)
+    kt, ct = 5.028e7, 191.021
+    contact = {
+        "normal": "kuwabara_kono",
+        "stiffness": kt / math.sqrt(rs),
+        "dissipation_constant": ct / (1.5 * kt),
+    }
+    imp = measure_impact(contact, b, t, steps_per_contact=_KK_SPC)
+
+    def acc(x: float, u: float) -> float:
+        return -max(kt * x * math.sqrt(x) + ct * math.sqrt(x) * u, 0.0) / ms
+
+    tc = estimate_contact_time(contact, b, t)
+    ref = impact_ode(acc, 1.0, tc / 4000, 50 * tc)
+    rows.close("non-linear: e, engine vs its equation (RK4)", ref["e"], imp.restitution, 2e-3)
+    rows.close(
+        "non-linear: e_r, engine vs the seed's 0.8 (printed 0,8)", 0.8, imp.restitution, _SEED_E_TOL
+    )
+    # hysteretic: e = sqrt(k/k*)
+    k, ks = 182932.79, 285832.48
+    imp_h = measure_impact(
+        {"normal": "hysteretic", "stiffness": k, "unloading_stiffness": ks},
+        b,
+        t,
+        steps_per_contact=_LINEAR_SPC,
+    )
+    rows.close("hysteretic: e, engine vs sqrt(k/k*)", math.sqrt(k / ks), imp_h.restitution, 1e-3)
+    rows.close("hysteretic: e_r, engine vs the seed's 0.8", 0.8, imp_h.restitution, 0.01)
+    # fractional (non-linear form): the same k~ and c_f = c~; the seed's e_r = 0.8 is not
+    # reproduced (the engine and the equation give e = 0.999996), see docs/verify.md
+    kf = kt / math.sqrt(rs)
+    cf, alpha = 416.152, 0.103
+    imp_f = measure_impact(
+        {
+            "normal": "fractional",
+            "stiffness": kf,
+            "fractional_order": alpha,
+            "fractional_damping": cf,
+        },
+        b,
+        t,
+        steps_per_contact=ctx.spc(2000, 400),
+    )
+    ref_f = fractional_l1_impact(kf, cf, alpha, rs, ms, 1.0, imp_f.dt)
+    rows.close(
+        "fractional: e, engine vs own L1 solution (same dt)", ref_f["e"], imp_f.restitution, 1e-6
+    )
+    ctx.figure(
+        rows.test,
+        [
+            {
+                "title": "seed 004 glass pair, 1 m/s",
+                "xlabel": "t (us)",
+                "ylabel": "F_n (N)",
+                "series": [
+                    {
+                        "x": imp.time * 1e6,
+                        "y": imp.force_normal,
+                        "label": "non-linear (kuwabara_kono)",
+                    },
+                    {"x": imp_h.time * 1e6, "y": imp_h.force_normal, "label": "hysteretic"},
+                ],
+            }
+        ],
+    )
+    return rows.rows
+
+
+@benchmark("seed004_dissipation")
+def _seed004_dissipation(ctx: _Ctx) -> list[Row]:
+    """Seed 004's dissipation measure epsilon = 1 - e_eff^2 over repeated contacts of its
+    particle (r = 1.5 mm, m = 1.414e-5 kg, u_imp = -0.5 m/s) with a wall, linear law
+    (the seed 004 k and c)."""
+    rows = _Rows("seed004_dissipation")
+    law = {"normal": "linear", "stiffness": 206221.61, "damping": 0.608}
+    e = linear_restitution(206221.61, 0.608, 1.414e-5)[0]
+    for n in ctx.pick((1, 5), (1, 3)):
+        d = dissipation_measure(law, n, steps_per_contact=ctx.spc(_LINEAR_SPC, 2000))
+        ref = 1.0 - sum(e ** (2 * k) for k in range(1, n + 1)) / n
+        label = "1 - e^2" if n == 1 else "1 - (1/n) sum e^(2k)"
+        rows.close(f"linear, n = {n}: epsilon = {label}", ref, d["epsilon"], 1e-3)
+    return rows.rows
+
+
 # ====================================================================== suite
 def run_suite(
     quick: bool = False,
@@ -1622,7 +2609,7 @@ def run_suite(
     """
     ctx = _Ctx(quick, None if plots is None else Path(plots))
     tests: list[tuple[str, Check]] = list(BENCHMARKS.items()) + [
-        (f"law_{name}", f) for (_, name), f in LAW_CHECKS.items()
+        (check_name(family, name), f) for (family, name), f in LAW_CHECKS.items()
     ]
     rows: list[Row] = []
     for name, f in tests:
