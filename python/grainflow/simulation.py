@@ -152,10 +152,18 @@ class Simulation:
         the lightest one (``"min"``); seed 003 sets cohesion as K times this weight."""
         pos, r = self._pending_positions()
         if len(r) == 0:
-            raise ScenarioError("cohesion", which, "add the particles before asking their weight")
+            raise ScenarioError(
+                "contact.cohesion_weight_ratio",
+                which,
+                "add the particles before asking their weight",
+            )
         rho = self.materials[0]["density"] if len(self.materials) == 1 else None
         if rho is None:
-            raise ScenarioError("cohesion", which, "ambiguous with several materials: give N")
+            raise ScenarioError(
+                "contact.cohesion_weight_ratio",
+                which,
+                "ambiguous with several materials: give cohesion_force in N",
+            )
         vol = np.pi * r**2 if self.dimension == 2 else 4.0 / 3.0 * np.pi * r**3
         m = rho * (vol.mean() if which == "mean" else vol.min())
         return float(m * np.linalg.norm(self._gravity))

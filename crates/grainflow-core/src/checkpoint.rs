@@ -5,7 +5,8 @@ use crate::error::{Error, Result};
 use crate::sim::Engine;
 
 /// Magic header of checkpoint byte strings.
-const MAGIC: &[u8; 8] = b"GFCKPT01";
+/// Version 02: per-contact history of 4 slots, rolling and fractional histories.
+const MAGIC: &[u8; 8] = b"GFCKPT02";
 
 impl Engine {
     /// Serialise the whole state.

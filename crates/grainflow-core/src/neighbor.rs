@@ -33,8 +33,15 @@ pub struct NeighborList {
     pub row_start: Vec<u32>,
     /// Neighbour slot of each pair (j > i).
     pub j: Vec<u32>,
-    /// Per pair forces.
+    /// Per pair forces, stored in **reverse-index order** (slot `rev_pos[k]` for list
+    /// pair k), so that the gather pass reads each particle's j-side pairs in sequence.
     pub pairs: Vec<PairData>,
+    /// Position in the reverse index of list pair k.
+    #[serde(default)]
+    pub rev_pos: Vec<u32>,
+    /// Per list pair: whether it left a force in `pairs` at the last evaluation.
+    #[serde(default)]
+    pub touched: Vec<bool>,
     /// Per pair tangential history: displacement of i relative to j in the tangent
     /// plane (m); zero when not touching.
     pub hist: Vec<Hist>,
@@ -416,6 +423,12 @@ impl NeighborList {
             .collect();
         self.row_start = row_start;
         self.j = jv;
+        let mut rev_pos = vec![0u32; total as usize];
+        for (q, &k) in rev_pair.iter().enumerate() {
+            rev_pos[k as usize] = q as u32;
+        }
+        self.rev_pos = rev_pos;
+        self.touched = vec![false; total as usize];
         self.pairs = pairs;
         self.hist = hist;
         if self.with_frac && self.frac_hist.len() != total as usize {

@@ -105,7 +105,7 @@ impl Engine {
                 let reff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
                 let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
                 ee += contact::elastic_energy(law, delta, reff, nl.hist[k]);
-                let f = nl.pairs[k].force;
+                let f = nl.pairs[nl.rev_pos[k] as usize].force;
                 for a in 0..3 {
                     for b in 0..3 {
                         s[a][b] += l[a] * f[b];
@@ -177,7 +177,7 @@ impl Engine {
                     continue;
                 }
                 let nrm = scale(l, 1.0 / r);
-                let f = nl.pairs[k].force;
+                let f = nl.pairs[nl.rev_pos[k] as usize].force;
                 let fnv = scale(nrm, dot(f, nrm));
                 c.i.push(p.id[i]);
                 c.j.push(p.id[j] as i64);

@@ -475,6 +475,8 @@ impl Engine {
             + b(&nl.shift)
             + b(&nl.rev_start)
             + b(&nl.rev_pair)
+            + b(&nl.rev_pos)
+            + b(&nl.touched)
             + b(&nl.ref_pos)
             + b(&self.wall_hist)
             + b(&self.wall_force)
@@ -830,8 +832,10 @@ impl Engine {
             let row_start = &nl.row_start;
             let jv = &nl.j;
             self.row_sum.resize(n, ([0.0; 3], [0.0; 3]));
-            let mut slices: Vec<(usize, &mut [PairData], &mut [Hist])> = Vec::new();
-            let mut rest: &mut [PairData] = &mut nl.pairs;
+            let mut slices: Vec<(usize, &mut [bool], &mut [Hist])> = Vec::new();
+            let pairs_ptr = SyncPtr(nl.pairs.as_mut_ptr());
+            let rev_pos = &nl.rev_pos[..];
+            let mut rest: &mut [bool] = &mut nl.touched;
             let mut rest_h: &mut [Hist] = &mut nl.hist;
             let mut first = 0usize;
             while first < n {
@@ -919,6 +923,8 @@ impl Engine {
                 shifts,
                 reduced,
                 reach: nl.reach,
+                rev_pos,
+                pairs_ptr,
                 frac_b: &self.frac_b,
                 frac_scale: self.frac_scale,
             };
@@ -1030,10 +1036,8 @@ impl Engine {
                     let (vi, wi) = (vc[k], wc[k]);
                     let (mut f, mut cs) = row_sum[i];
                     let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
-                    for &q in &nl.rev_pair[rev] {
-                        debug_assert!((q as usize) < nl.pairs.len());
-                        // SAFETY: reverse entries index existing pairs (built in rebuild).
-                        let pd = unsafe { nl.pairs.get_unchecked(q as usize) };
+                    // pair forces are stored in reverse-index order: a sequential read
+                    for pd in &nl.pairs[rev] {
                         f = sub(f, pd.force);
                         cs = add(cs, pd.cross);
                     }
@@ -1181,6 +1185,8 @@ struct PairCtx<'a> {
     shifts: &'a [V3],
     reduced: &'a [[f64; 2]],
     reach: f64,
+    rev_pos: &'a [u32],
+    pairs_ptr: SyncPtr,
     frac_b: &'a [f64],
     frac_scale: f64,
 }
@@ -1188,10 +1194,19 @@ struct PairCtx<'a> {
 /// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
 type Couples<'a> = Option<(&'a mut [Hist], &'a mut [V3], &'a mut [V3])>;
 
+/// A raw pointer to the pair-force array shared by the pair-pass chunks (see the
+/// safety note in [`pair_chunk`]).
+#[derive(Clone, Copy)]
+struct SyncPtr(*mut PairData);
+// SAFETY: only used for disjoint writes, see pair_chunk.
+unsafe impl Send for SyncPtr {}
+// SAFETY: as above.
+unsafe impl Sync for SyncPtr {}
+
 type PairChunkFn = fn(
     &PairCtx<'_>,
     usize,
-    &mut [PairData],
+    &mut [bool],
     &mut [Hist],
     &mut [(V3, V3)],
     Couples<'_>,
@@ -1203,7 +1218,7 @@ type PairChunkFn = fn(
 fn pair_chunk<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
-    chunk: &mut [PairData],
+    chunk: &mut [bool],
     hchunk: &mut [Hist],
     rsum: &mut [(V3, V3)],
     mut cpl: Couples<'_>,
@@ -1226,9 +1241,17 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         shifts,
         reduced,
         reach,
+        rev_pos,
+        pairs_ptr,
         frac_b,
         frac_scale,
     } = *ctx;
+    // SAFETY (all writes through `pairs_ptr` below): `rev_pos` is a bijection from list
+    // pairs onto reverse slots, and each list pair belongs to exactly one chunk, so no two
+    // threads write the same slot; nothing reads `pairs` during this pass.
+    let write = |k: usize, pd: PairData| unsafe {
+        *pairs_ptr.0.add(*rev_pos.get_unchecked(k) as usize) = pd;
+    };
     let last = (first + CHUNK).min(n);
     let base = row_start[first] as usize;
     for i in first..last {
@@ -1247,12 +1270,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         for k in s..e {
             let q = k - base;
             // SAFETY: bounds asserted above for the whole row.
-            let (j, sh, [reff, meff], pd, ph) = unsafe {
+            let (j, sh, [reff, meff], tch, ph) = unsafe {
                 (
                     *jv.get_unchecked(k) as usize,
                     *shift.get_unchecked(k),
                     *reduced.get_unchecked(k),
-                    &mut *(chunk.get_unchecked_mut(q) as *mut PairData),
+                    &mut *(chunk.get_unchecked_mut(q) as *mut bool),
                     &mut *(hchunk.get_unchecked_mut(q) as *mut Hist),
                 )
             };
@@ -1268,9 +1291,13 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let rs = ri + rj;
             let rr = rs + reach;
             if r2 >= rr * rr {
-                // out of reach: clear what the last contact left
-                *ph = [0.0; 4];
-                *pd = PairData::default();
+                // out of reach: clear what the last contact left (an untouched pair has
+                // zero force and zero history already)
+                if *tch {
+                    *tch = false;
+                    *ph = [0.0; 4];
+                    write(k, PairData::default());
+                }
                 if let Some((rh, cp, _)) = cpl.as_mut() {
                     rh[q] = [0.0; 4];
                     cp[q] = [0.0; 3];
@@ -1281,12 +1308,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 continue;
             }
             // SAFETY: as above.
-            let (vj, wj, matj) = unsafe {
-                (
-                    *vel.get_unchecked(j),
-                    *omega.get_unchecked(j),
-                    *material.get_unchecked(j) as usize,
-                )
+            let (vj, wj) = unsafe { (*vel.get_unchecked(j), *omega.get_unchecked(j)) };
+            // one material (the usual case): no per-pair material lookup
+            let matj = if nm == 1 {
+                0
+            } else {
+                unsafe { *material.get_unchecked(j) as usize }
             };
             let r = r2.sqrt();
             let nrm = scale(dx, 1.0 / r);
@@ -1307,8 +1334,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 if let Some(fr) = frac.as_mut() {
                     fr[q].clear();
                 }
-                pd.force = scale(nrm, -fa);
-                pd.cross = [0.0; 3];
+                let pd = PairData {
+                    force: scale(nrm, -fa),
+                    cross: [0.0; 3],
+                };
+                *tch = true;
+                write(k, pd);
                 fsum = add(fsum, pd.force);
                 if let Some((rh, cp, _)) = cpl.as_mut() {
                     rh[q] = [0.0; 4];
@@ -1343,8 +1374,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             if update_history {
                 *ph = h;
             }
-            pd.force = add(scale(nrm, cf.fn_mag), cf.ft);
-            pd.cross = cross(nrm, cf.ft);
+            let pd = PairData {
+                force: add(scale(nrm, cf.fn_mag), cf.ft),
+                cross: cross(nrm, cf.ft),
+            };
+            *tch = true;
+            write(k, pd);
             fsum = add(fsum, pd.force);
             csum = add(csum, pd.cross);
             if let Some((rh, cp, _)) = cpl.as_mut() {

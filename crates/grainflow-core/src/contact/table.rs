@@ -61,9 +61,14 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 "kuwabara_kono needs the dissipative constant A (s)",
             )?;
             if c.damping.is_some() || c.restitution.is_some() {
+                let key = if c.damping.is_some() {
+                    "contact.damping"
+                } else {
+                    "contact.restitution"
+                };
                 return Err(Error::invalid(
-                    "contact.restitution",
-                    c.restitution.or(c.damping).unwrap_or(0.0),
+                    key,
+                    c.damping.or(c.restitution).unwrap_or(0.0),
                     "kuwabara_kono takes its damping from dissipation_constant only",
                 ));
             }
@@ -112,6 +117,18 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 c.fractional_damping,
                 "the fractional law needs fractional_damping c_f (N s^alpha m^-3/2)",
             )?;
+            if c.damping.is_some() || c.restitution.is_some() {
+                let key = if c.damping.is_some() {
+                    "contact.damping"
+                } else {
+                    "contact.restitution"
+                };
+                return Err(Error::invalid(
+                    key,
+                    c.damping.or(c.restitution).unwrap_or(0.0),
+                    "the fractional law takes its dissipation from fractional_damping only",
+                ));
+            }
             if c.fractional_memory == Some(0) {
                 return Err(Error::invalid(
                     "contact.fractional_memory",
