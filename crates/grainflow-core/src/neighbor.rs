@@ -428,7 +428,9 @@ impl NeighborList {
             rev_pos[k as usize] = q as u32;
         }
         self.rev_pos = rev_pos;
-        self.touched = vec![false; total as usize];
+        // pairs that carried a history over must be cleared when they turn out apart:
+        // mark every pair as touched once, the first evaluation sets the true flags
+        self.touched = vec![true; total as usize];
         self.pairs = pairs;
         self.hist = hist;
         if self.with_frac && self.frac_hist.len() != total as usize {

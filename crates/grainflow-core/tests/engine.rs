@@ -184,3 +184,38 @@ fn checkpoint_restart_is_bit_for_bit() {
     assert_eq!(a.observables(), c.observables());
     assert!(Engine::from_checkpoint(b"garbage!", 1).is_err());
 }
+
+/// issue 4 regression: a contact whose history was carried over a neighbour-list rebuild
+/// and that then separates must drop its tangential history (else a later contact of
+/// the same pair starts from a stale spring).
+#[test]
+fn issue_4_history_carried_over_a_rebuild_is_cleared_on_separation() {
+    let mut c = config(NormalKind::Hertz, [false; 3], [0.02; 3]);
+    c.skin = Some(5e-5);
+    c.contact.restitution = None; // no damping: the separating pair keeps a normal force
+    let mut e = Engine::new(c).unwrap();
+    let r = 1e-3;
+    e.add_particles(NewParticles {
+        radius: vec![r, r],
+        position: vec![[0.01, 0.01, 0.01], [0.01 + 2.0 * r - 1e-6, 0.01, 0.01]],
+        // sliding against each other (y) and slowly separating (x)
+        velocity: vec![[-0.002, 0.05, 0.0], [0.002, -0.05, 0.0]],
+        angular_velocity: vec![[0.0; 3]; 2],
+        material: vec![0, 0],
+        frozen: vec![true, true],
+        id: None,
+    })
+    .unwrap();
+    e.prepare().unwrap();
+    e.run_steps(20).unwrap();
+    let h = e.nlist.hist[0];
+    assert!(h[1].abs() > 0.0, "no tangential history built: {h:?}");
+    // run until apart, through at least one rebuild (frozen spheres keep their speed)
+    let builds = e.nlist.builds;
+    e.run_steps(20_000).unwrap();
+    assert!(e.nlist.builds > builds);
+    assert_eq!(e.observables().contact_count, 0);
+    for h in &e.nlist.hist {
+        assert_eq!(*h, [0.0; 4]);
+    }
+}
