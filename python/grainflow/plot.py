@@ -22,9 +22,9 @@ def plot_energy(h5_path: str | Path, png_path: str | Path, title: str | None = N
         ek = obs["kinetic_energy/value"][()] + obs["rotational_energy/value"][()]
         ee = obs["elastic_energy/value"][()]
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    floor = 1e-300
-    ax.semilogy(t, np.maximum(ek, floor), label="kinetic (translational + rotational)")
-    ax.semilogy(t, np.maximum(ee, floor), label="elastic (contacts)")
+    # zero energies (no contacts yet, a bed at rest) have no place on a log axis
+    ax.semilogy(t, np.where(ek > 0, ek, np.nan), label="kinetic (translational + rotational)")
+    ax.semilogy(t, np.where(ee > 0, ee, np.nan), label="elastic (contacts)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("energy (J)")
     ax.set_title(title or Path(h5_path).parent.name)

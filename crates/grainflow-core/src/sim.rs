@@ -1062,17 +1062,8 @@ impl Engine {
                             let mut flag = 0.0;
                             if reach > 0.0 && -delta < reach {
                                 let law = law_at(material[i]);
-                                let (mut fa, mut holds) =
-                                    contact::attraction(law, -delta, ri, whc[slot][3] > 0.0);
-                                if law.normal == crate::config::NormalKind::Jkr
-                                    && whc[slot][3] > 0.0
-                                {
-                                    let estar = 0.75 * law.kn;
-                                    if delta > contact::jkr_delta_c(estar, law.jkr_w, ri) {
-                                        fa -= contact::jkr_force(estar, law.jkr_w, ri, delta).0;
-                                        holds = true;
-                                    }
-                                }
+                                let (fa, holds) =
+                                    contact::apart(law, delta, ri, whc[slot][3] > 0.0);
                                 fw = scale(nrm, -fa);
                                 flag = if holds { 1.0 } else { 0.0 };
                             }
@@ -1322,14 +1313,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             if delta <= 0.0 {
                 // apart but within reach: capillary bridge (if formed), van der Waals,
                 // a JKR neck (if the contact formed and delta > delta_c)
-                let (mut fa, mut holds) = contact::attraction(law, -delta, reff, ph[3] > 0.0);
-                if NK == contact::NK_JKR && ph[3] > 0.0 {
-                    let estar = 0.75 * law.kn;
-                    if delta > contact::jkr_delta_c(estar, law.jkr_w, reff) {
-                        fa -= contact::jkr_force(estar, law.jkr_w, reff, delta).0;
-                        holds = true;
-                    }
-                }
+                let (fa, holds) = contact::apart(law, delta, reff, ph[3] > 0.0);
                 *ph = [0.0, 0.0, 0.0, if holds { 1.0 } else { 0.0 }];
                 if let Some(fr) = frac.as_mut() {
                     fr[q].clear();

@@ -22,6 +22,23 @@ pub mod table;
 pub mod tangential;
 
 pub use cohesion::attraction;
+
+/// The pull (N, positive = together) on a pair apart by `-delta >= 0` but within reach:
+/// capillary bridge and van der Waals ([`attraction`]) and, for JKR, the neck while it
+/// holds (`formed`: the contact or bridge existed at the last step). Returns the pull and
+/// whether the bridge or neck still holds.
+#[inline]
+pub fn apart(law: &PairLaw, delta: f64, r_eff: f64, formed: bool) -> (f64, bool) {
+    let (mut fa, mut holds) = attraction(law, -delta, r_eff, formed);
+    if law.normal == NormalKind::Jkr && formed {
+        let estar = 0.75 * law.kn;
+        if delta > jkr_delta_c(estar, law.jkr_w, r_eff) {
+            fa -= jkr_force(estar, law.jkr_w, r_eff, delta).0;
+            holds = true;
+        }
+    }
+    (fa, holds)
+}
 pub use normal::fractional::{fractional_derivative, fractional_push, gamma_fn, l1_weights};
 pub use normal::hertz::{hertz_alpha_for_restitution, hertz_restitution};
 pub use normal::jkr::{jkr_delta_c, jkr_force};

@@ -52,6 +52,14 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
             None => Err(Error::invalid(format!("contact.{key}"), "missing", why)),
         }
     };
+    // laws with their own dissipation refuse the viscous damping keys
+    let no_viscous_damping = |why: &str| -> Result<()> {
+        match (c.damping, c.restitution) {
+            (Some(d), _) => Err(Error::invalid("contact.damping", d, why)),
+            (None, Some(e)) => Err(Error::invalid("contact.restitution", e, why)),
+            (None, None) => Ok(()),
+        }
+    };
     let (mut kk_a, mut k2, mut kc, mut gamma) = (0.0, 0.0, 0.0, 0.0);
     match c.normal {
         NormalKind::KuwabaraKono => {
@@ -60,18 +68,7 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 c.dissipation_constant,
                 "kuwabara_kono needs the dissipative constant A (s)",
             )?;
-            if c.damping.is_some() || c.restitution.is_some() {
-                let key = if c.damping.is_some() {
-                    "contact.damping"
-                } else {
-                    "contact.restitution"
-                };
-                return Err(Error::invalid(
-                    key,
-                    c.damping.or(c.restitution).unwrap_or(0.0),
-                    "kuwabara_kono takes its damping from dissipation_constant only",
-                ));
-            }
+            no_viscous_damping("kuwabara_kono takes its damping from dissipation_constant only")?;
         }
         NormalKind::Hysteretic => {
             k2 = need(
@@ -117,18 +114,9 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
                 c.fractional_damping,
                 "the fractional law needs fractional_damping c_f (N s^alpha m^-3/2)",
             )?;
-            if c.damping.is_some() || c.restitution.is_some() {
-                let key = if c.damping.is_some() {
-                    "contact.damping"
-                } else {
-                    "contact.restitution"
-                };
-                return Err(Error::invalid(
-                    key,
-                    c.damping.or(c.restitution).unwrap_or(0.0),
-                    "the fractional law takes its dissipation from fractional_damping only",
-                ));
-            }
+            no_viscous_damping(
+                "the fractional law takes its dissipation from fractional_damping only",
+            )?;
             if c.fractional_memory == Some(0) {
                 return Err(Error::invalid(
                     "contact.fractional_memory",
