@@ -426,8 +426,8 @@ impl Engine {
             .next_id
             .max(ids.iter().cloned().max().map(|m| m + 1).unwrap_or(0));
         self.prepared = false;
-        // invalidate the list (history is kept by id at the next rebuild only when the
-        // slot count is unchanged; new particles force a full rebuild)
+        // force a rebuild: the new particles take the next slots, existing pairs keep
+        // their history (NeighborList::rebuild carries it over by old slot)
         self.nlist.ref_pos.clear();
         Ok(ids)
     }

@@ -65,7 +65,7 @@ pub struct PairLaw {
     pub ct: f64,
     /// Friction coefficient.
     pub mu: f64,
-    /// Kuwabara-Kono: (3/2) A k_h (kg/(s m^(1/2))... so that F_d = kk sqrt(R* delta) v_n).
+    /// Kuwabara-Kono: (3/2) A k_h (Pa s = kg/(m s)), so that F_d = kk sqrt(R* delta) v_n.
     pub kk: f64,
     /// Hysteretic: unloading stiffness k2 (N/m).
     pub k2: f64,

@@ -241,6 +241,16 @@ pub fn build_table(c: &ContactConfig, mats: &[MaterialConfig]) -> Result<Vec<Pai
         }
         if let Some(e) = o.restitution {
             check_e(&format!("contact.pairs[{p}].restitution"), e)?;
+            if matches!(
+                c.normal,
+                NormalKind::KuwabaraKono | NormalKind::Hysteretic | NormalKind::Fractional
+            ) {
+                return Err(Error::invalid(
+                    format!("contact.pairs[{p}].restitution"),
+                    e,
+                    "this normal law takes its dissipation from its own parameters, not a restitution",
+                ));
+            }
             over_e[a * n + b] = Some(e);
             over_e[b * n + a] = Some(e);
         }
