@@ -264,22 +264,14 @@ class Simulation:
         default 8 G*; tangential_damping 1/(m s)).
         """
         self._check_open("contact")
-        if normal not in NORMAL_LAWS:
-            raise ScenarioError(
-                "contact.normal", normal, f"must be one of {', '.join(NORMAL_LAWS)}"
-            )
-        if tangential not in TANGENTIAL_LAWS:
-            raise ScenarioError(
-                "contact.tangential", tangential, f"must be one of {', '.join(TANGENTIAL_LAWS)}"
-            )
-        if rolling not in ROLLING_LAWS:
-            raise ScenarioError(
-                "contact.rolling", rolling, f"must be one of {', '.join(ROLLING_LAWS)}"
-            )
-        if twisting not in TWISTING_LAWS:
-            raise ScenarioError(
-                "contact.twisting", twisting, f"must be one of {', '.join(TWISTING_LAWS)}"
-            )
+        for key, value, allowed in (
+            ("normal", normal, NORMAL_LAWS),
+            ("tangential", tangential, TANGENTIAL_LAWS),
+            ("rolling", rolling, ROLLING_LAWS),
+            ("twisting", twisting, TWISTING_LAWS),
+        ):
+            if value not in allowed:
+                raise ScenarioError(f"contact.{key}", value, f"must be one of {', '.join(allowed)}")
         self.contact = {
             "fractional_order": fractional_order,
             "fractional_damping": fractional_damping,

@@ -697,24 +697,22 @@ impl Engine {
         worst
     }
 
+    /// Sort the particles and rebuild the list (carrying every history over); must run
+    /// inside the engine's thread pool.
+    fn rebuild_lists(&mut self) {
+        self.nlist.rebuild(
+            &self.domain,
+            &mut self.particles,
+            self.dimension,
+            &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
+            &mut self.wall_frac,
+            self.walls.len(),
+        );
+    }
+
     fn rebuild(&mut self) {
-        let nw = self.walls.len();
         let pool = self.pool.take().expect("thread pool");
-        pool.install(|| {
-            self.nlist.rebuild(
-                &self.domain,
-                &mut self.particles,
-                self.dimension,
-                &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
-                &mut self.wall_frac,
-                nw,
-            );
-            if nw > 0 {
-                // keep the wall forces aligned with the new order (they are recomputed
-                // before use, but observables may read them)
-                self.wall_force = vec![[0.0; 3]; self.particles.len() * nw];
-            }
-        });
+        pool.install(|| self.rebuild_lists());
         self.pool = Some(pool);
     }
 
@@ -785,14 +783,7 @@ impl Engine {
         let rebuild = self.nlist.ref_pos.len() != self.particles.len() || disp2 > h * h;
         lap(1, &mut self.timers);
         if rebuild {
-            self.nlist.rebuild(
-                &self.domain,
-                &mut self.particles,
-                self.dimension,
-                &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
-                &mut self.wall_frac,
-                self.walls.len(),
-            );
+            self.rebuild_lists();
             lap(2, &mut self.timers);
         }
         self.compute_pair_forces(true);
@@ -832,67 +823,38 @@ impl Engine {
             let row_start = &nl.row_start;
             let jv = &nl.j;
             self.row_sum.resize(n, ([0.0; 3], [0.0; 3]));
-            let mut slices: Vec<(usize, &mut [bool], &mut [Hist])> = Vec::new();
             let pairs_ptr = SyncPtr(nl.pairs.as_mut_ptr());
             let rev_pos = &nl.rev_pos[..];
-            let mut rest: &mut [bool] = &mut nl.touched;
-            let mut rest_h: &mut [Hist] = &mut nl.hist;
-            let mut first = 0usize;
-            while first < n {
-                let last = (first + CHUNK).min(n);
-                let len = (row_start[last] - row_start[first]) as usize;
-                let (a, b) = rest.split_at_mut(len);
-                let (ha, hb) = rest_h.split_at_mut(len);
-                slices.push((first, a, ha));
-                rest = b;
-                rest_h = hb;
-                first = last;
-            }
-            // rolling/twisting: the same chunking of their per-pair arrays
+            let touched = split_by_rows(&mut nl.touched, row_start, n);
+            let hists = split_by_rows(&mut nl.hist, row_start, n);
+            // rolling/twisting and fractional arrays: the same chunking, when in use
             let with_couples = nl.with_couples;
             self.row_couple
                 .resize(if with_couples { n } else { 0 }, [0.0; 3]);
-            let mut cslices: Vec<Couples<'_>> = Vec::new();
-            {
-                let mut rest_r: &mut [Hist] = &mut nl.roll_hist;
-                let mut rest_c: &mut [V3] = &mut nl.couples;
-                let mut rest_rc: &mut [V3] = &mut self.row_couple;
-                let mut first = 0usize;
-                while first < n {
-                    let last = (first + CHUNK).min(n);
-                    if with_couples {
-                        let len = (row_start[last] - row_start[first]) as usize;
-                        let (ra, rb) = rest_r.split_at_mut(len);
-                        let (ca, cb) = rest_c.split_at_mut(len);
-                        let (rca, rcb) = rest_rc.split_at_mut(last - first);
-                        cslices.push(Some((ra, ca, rca)));
-                        rest_r = rb;
-                        rest_c = cb;
-                        rest_rc = rcb;
-                    } else {
-                        cslices.push(None);
-                    }
-                    first = last;
-                }
-            }
-            let mut fslices: Vec<Option<&mut [Vec<f64>]>> = Vec::new();
-            {
-                let with_frac = nl.with_frac;
-                let mut rest_f: &mut [Vec<f64>] = &mut nl.frac_hist;
-                let mut first = 0usize;
-                while first < n {
-                    let last = (first + CHUNK).min(n);
-                    if with_frac {
-                        let len = (row_start[last] - row_start[first]) as usize;
-                        let (fa, fb) = rest_f.split_at_mut(len);
-                        fslices.push(Some(fa));
-                        rest_f = fb;
-                    } else {
-                        fslices.push(None);
-                    }
-                    first = last;
-                }
-            }
+            let cslices: Vec<Couples<'_>> = if with_couples {
+                split_by_rows(&mut nl.roll_hist, row_start, n)
+                    .into_iter()
+                    .zip(split_by_rows(&mut nl.couples, row_start, n))
+                    .zip(self.row_couple.chunks_mut(CHUNK))
+                    .map(|((r, c), rc)| Some((r, c, rc)))
+                    .collect()
+            } else {
+                (0..touched.len()).map(|_| None).collect()
+            };
+            let fslices: Vec<Option<&mut [Vec<f64>]>> = if nl.with_frac {
+                split_by_rows(&mut nl.frac_hist, row_start, n)
+                    .into_iter()
+                    .map(Some)
+                    .collect()
+            } else {
+                (0..touched.len()).map(|_| None).collect()
+            };
+            let slices: Vec<_> = touched
+                .into_iter()
+                .zip(hists)
+                .enumerate()
+                .map(|(c, (a, h))| (c * CHUNK, a, h))
+                .collect();
             let reduced = &nl.reduced;
             let shift = &nl.shift;
             let shifts = &nl.shifts;
@@ -1156,6 +1118,22 @@ impl Engine {
         }
         bad
     }
+}
+
+/// Split a per-pair array (in list order) into the pair ranges of consecutive chunks of
+/// `CHUNK` rows, so that each chunk of the pair pass owns its slice.
+fn split_by_rows<'a, T>(mut rest: &'a mut [T], row_start: &[u32], n: usize) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(n.div_ceil(CHUNK));
+    let mut first = 0usize;
+    while first < n {
+        let last = (first + CHUNK).min(n);
+        let len = (row_start[last] - row_start[first]) as usize;
+        let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
+        out.push(a);
+        rest = b;
+        first = last;
+    }
+    out
 }
 
 /// Read-only inputs of the pair pass.
