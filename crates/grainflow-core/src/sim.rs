@@ -721,8 +721,11 @@ impl Engine {
         self.prepare()?;
         let pool = self.pool.take().expect("thread pool");
         let r = (|| {
-            for _ in 0..n {
-                pool.install(|| self.step_once())?;
+            // the kick + drift that opens a step is fused into the pass that closes the
+            // step before it (same operations in the same order, one pass less)
+            let mut disp2 = None;
+            for k in 0..n {
+                disp2 = pool.install(|| self.step_once(disp2, k + 1 < n))?;
             }
             Ok(())
         })();
@@ -730,7 +733,11 @@ impl Engine {
         r
     }
 
-    fn step_once(&mut self) -> Result<()> {
+    /// One velocity-Verlet step. `disp2`: the opening kick + drift was already done by
+    /// the previous step (with this largest squared displacement since the list
+    /// build); `open_next`: also do the next step's opening kick + drift, whose
+    /// displacement is returned.
+    fn step_once(&mut self, disp2: Option<f64>, open_next: bool) -> Result<Option<f64>> {
         let mut clock = std::time::Instant::now();
         let mut lap = |k: usize, timers: &mut [f64; 6]| {
             let now = std::time::Instant::now();
@@ -741,7 +748,9 @@ impl Engine {
         let half = 0.5 * dt;
         // first half kick and drift; the largest displacement since the last list
         // build comes out of the same pass (max is exact in any order)
-        let disp2 = {
+        let disp2 = if let Some(d) = disp2 {
+            d
+        } else {
             let p = &mut self.particles;
             let refp = &self.nlist.ref_pos;
             let have_ref = refp.len() == p.pos.len();
@@ -788,7 +797,7 @@ impl Engine {
         }
         self.compute_pair_forces(true);
         lap(3, &mut self.timers);
-        let bad = self.gather_forces(true, Some(half));
+        let (bad, next) = self.gather_forces(true, Some((half, open_next)));
         lap(4, &mut self.timers);
         let p = &self.particles;
         lap(5, &mut self.timers);
@@ -799,7 +808,7 @@ impl Engine {
                 what: "position or velocity".into(),
             });
         }
-        Ok(())
+        Ok(open_next.then_some(next))
     }
 
     /// Evaluate every force and torque at the current state.
@@ -927,10 +936,13 @@ impl Engine {
     /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
     /// forces.
     ///
-    /// With `kick = Some(dt/2)` the second half kick of velocity Verlet is applied in
-    /// the same pass; returns the first slot found non-finite (or `usize::MAX`).
-    fn gather_forces(&mut self, update_history: bool, kick: Option<f64>) -> usize {
+    /// With `kick = Some((dt/2, open))` the closing half kick of velocity Verlet is
+    /// applied in the same pass, and with `open` also the next step's opening half kick
+    /// and drift. Returns the first slot found non-finite (or `usize::MAX`) and the
+    /// largest squared displacement since the list build after that drift.
+    fn gather_forces(&mut self, update_history: bool, kick: Option<(f64, bool)>) -> (usize, f64) {
         let dt = if update_history { self.dt } else { 0.0 };
+        let dt_full = self.dt;
         let n = self.particles.len();
         let table = &self.table;
         let nm = self.n_mat;
@@ -941,8 +953,9 @@ impl Engine {
         let nl = &self.nlist;
         let row_sum = &self.row_sum;
         let p = &mut self.particles;
-        let (pos, radius, mass, inertia, material) =
-            (&p.pos, &p.radius, &p.mass, &p.inertia, &p.material);
+        let (radius, mass, inertia, material) = (&p.radius, &p.mass, &p.inertia, &p.material);
+        let refp = &nl.ref_pos;
+        let have_ref = refp.len() == p.pos.len();
         let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         let wstride = nw.max(1);
         // arrays that a run without walls or couples does not use still have to zip:
@@ -979,9 +992,10 @@ impl Engine {
             &mut sh.3[..]
         };
         let (frac_b, frac_scale) = (&self.frac_b[..], self.frac_scale);
-        let bad = p
+        let (bad, disp2) = p
             .force
             .par_chunks_mut(CHUNK)
+            .zip(p.pos.par_chunks_mut(CHUNK))
             .zip(p.torque.par_chunks_mut(CHUNK))
             .zip(wh.par_chunks_mut(CHUNK * wstride))
             .zip(wf.par_chunks_mut(CHUNK * wstride))
@@ -990,124 +1004,159 @@ impl Engine {
             .zip(wrh.par_chunks_mut(CHUNK * wstride))
             .zip(wfrac.par_chunks_mut(CHUNK * wstride))
             .enumerate()
-            .map(|(c, (((((((fo, to), whc), wfc), vc), wc), wrc), wfr))| {
-                let o = c * CHUNK;
-                let mut bad = usize::MAX;
-                for k in 0..fo.len() {
-                    let i = o + k;
-                    let (vi, wi) = (vc[k], wc[k]);
-                    let (mut f, mut cs) = row_sum[i];
-                    let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
-                    // pair forces are stored in reverse-index order: a sequential read
-                    for pd in &nl.pairs[rev] {
-                        f = sub(f, pd.force);
-                        cs = add(cs, pd.cross);
-                    }
-                    let ri = radius[i];
-                    let mut t = scale(cs, -ri);
-                    if with_couples {
-                        t = add(t, row_couple[i]);
+            .map(
+                |(c, ((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr))| {
+                    let o = c * CHUNK;
+                    let mut bad = usize::MAX;
+                    let mut m2: f64 = 0.0;
+                    for k in 0..fo.len() {
+                        let i = o + k;
+                        let (vi, wi) = (vc[k], wc[k]);
+                        let (mut f, mut cs) = row_sum[i];
                         let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
-                        for &q in &nl.rev_pair[rev] {
-                            t = sub(t, nl.couples[q as usize]);
+                        // pair forces are stored in reverse-index order: a sequential read
+                        for pd in &nl.pairs[rev] {
+                            f = sub(f, pd.force);
+                            cs = add(cs, pd.cross);
                         }
-                    }
-                    // walls
-                    for (w, wall) in walls.iter().enumerate() {
-                        let slot = k * wstride + w;
-                        let dist = wall.distance(pos[i]);
-                        let delta = ri - dist;
-                        let nrm = wall.normal;
-                        let law_at = |m: u32| &table[m as usize * nm + wall.material as usize];
-                        if delta <= 0.0 {
-                            let mut fw = [0.0; 3];
-                            let mut flag = 0.0;
-                            if reach > 0.0 && -delta < reach {
-                                let law = law_at(material[i]);
-                                let (fa, holds) =
-                                    contact::apart(law, delta, ri, whc[slot][3] > 0.0);
-                                fw = scale(nrm, -fa);
-                                flag = if holds { 1.0 } else { 0.0 };
+                        let ri = radius[i];
+                        let mut t = scale(cs, -ri);
+                        if with_couples {
+                            t = add(t, row_couple[i]);
+                            let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
+                            for &q in &nl.rev_pair[rev] {
+                                t = sub(t, nl.couples[q as usize]);
                             }
-                            whc[slot] = [0.0, 0.0, 0.0, flag];
-                            if with_frac {
-                                wfr[slot].clear();
+                        }
+                        // walls
+                        for (w, wall) in walls.iter().enumerate() {
+                            let slot = k * wstride + w;
+                            let dist = wall.distance(pc[k]);
+                            let delta = ri - dist;
+                            let nrm = wall.normal;
+                            let law_at = |m: u32| &table[m as usize * nm + wall.material as usize];
+                            if delta <= 0.0 {
+                                let mut fw = [0.0; 3];
+                                let mut flag = 0.0;
+                                if reach > 0.0 && -delta < reach {
+                                    let law = law_at(material[i]);
+                                    let (fa, holds) =
+                                        contact::apart(law, delta, ri, whc[slot][3] > 0.0);
+                                    fw = scale(nrm, -fa);
+                                    flag = if holds { 1.0 } else { 0.0 };
+                                }
+                                // apart: most particles stay so, write only on a change
+                                // (saves dirtying the cache lines)
+                                let hw = [0.0, 0.0, 0.0, flag];
+                                if whc[slot] != hw {
+                                    whc[slot] = hw;
+                                }
+                                if with_frac {
+                                    wfr[slot].clear();
+                                }
+                                if wfc[slot] != fw {
+                                    wfc[slot] = fw;
+                                }
+                                f = add(f, fw);
+                                if with_couples {
+                                    wrc[slot] = [0.0; 4];
+                                }
+                                continue;
                             }
+                            let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
+                            let law = law_at(material[i]);
+                            let mut h = whc[slot];
+                            let mut cf = contact::evaluate(
+                                law,
+                                delta,
+                                nrm,
+                                vrel,
+                                mass[i],
+                                ri,
+                                &mut h,
+                                dt,
+                                {
+                                    if with_frac {
+                                        let d = contact::fractional_derivative(
+                                            frac_b, frac_scale, &wfr[slot], delta,
+                                        );
+                                        if update_history {
+                                            contact::fractional_push(
+                                                &mut wfr[slot],
+                                                delta,
+                                                frac_b.len(),
+                                            );
+                                        }
+                                        d
+                                    } else {
+                                        0.0
+                                    }
+                                },
+                            );
+                            if reach > 0.0 {
+                                let (fa, holds) = contact::attraction(law, 0.0, ri, true);
+                                cf.fn_mag -= fa;
+                                if holds {
+                                    h[3] = 1.0;
+                                }
+                            }
+                            if update_history {
+                                whc[slot] = h;
+                            }
+                            let fw = add(scale(nrm, cf.fn_mag), cf.ft);
                             wfc[slot] = fw;
                             f = add(f, fw);
+                            t = sub(t, scale(cross(nrm, cf.ft), ri));
                             if with_couples {
-                                wrc[slot] = [0.0; 4];
-                            }
-                            continue;
-                        }
-                        let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
-                        let law = law_at(material[i]);
-                        let mut h = whc[slot];
-                        let mut cf =
-                            contact::evaluate(law, delta, nrm, vrel, mass[i], ri, &mut h, dt, {
-                                if with_frac {
-                                    let d = contact::fractional_derivative(
-                                        frac_b, frac_scale, &wfr[slot], delta,
-                                    );
-                                    if update_history {
-                                        contact::fractional_push(
-                                            &mut wfr[slot],
-                                            delta,
-                                            frac_b.len(),
-                                        );
-                                    }
-                                    d
-                                } else {
-                                    0.0
+                                let mut hr = wrc[slot];
+                                t = add(
+                                    t,
+                                    contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt),
+                                );
+                                if update_history {
+                                    wrc[slot] = hr;
                                 }
-                            });
-                        if reach > 0.0 {
-                            let (fa, holds) = contact::attraction(law, 0.0, ri, true);
-                            cf.fn_mag -= fa;
-                            if holds {
-                                h[3] = 1.0;
                             }
                         }
-                        if update_history {
-                            whc[slot] = h;
+                        // body forces
+                        let m = mass[i];
+                        f = add(f, scale(g, m));
+                        if gb > 0.0 {
+                            f = sub(f, scale(vi, gb * m));
+                            t = sub(t, scale(wi, gb * inertia[i]));
                         }
-                        let fw = add(scale(nrm, cf.fn_mag), cf.ft);
-                        wfc[slot] = fw;
-                        f = add(f, fw);
-                        t = sub(t, scale(cross(nrm, cf.ft), ri));
-                        if with_couples {
-                            let mut hr = wrc[slot];
-                            t = add(t, contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt));
-                            if update_history {
-                                wrc[slot] = hr;
+                        fo[k] = f;
+                        to[k] = t;
+                        if let Some((half, open)) = kick {
+                            let (im, ii) = (inv_mass[i], inv_inertia[i]);
+                            for a in 0..3 {
+                                vc[k][a] += half * f[a] * im;
+                                wc[k][a] += half * t[a] * ii;
+                            }
+                            // one test for nine numbers: a sum of finite numbers is finite
+                            // (unless it overflows, which is as bad)
+                            let (v, w, x) = (vc[k], wc[k], pc[k]);
+                            let sum = v[0] + v[1] + v[2] + w[0] + w[1] + w[2] + x[0] + x[1] + x[2];
+                            if bad == usize::MAX && !sum.is_finite() {
+                                bad = i;
+                            }
+                            if open {
+                                // the next step's opening half kick and drift
+                                for a in 0..3 {
+                                    vc[k][a] += half * f[a] * im;
+                                    wc[k][a] += half * t[a] * ii;
+                                    pc[k][a] += dt_full * vc[k][a];
+                                }
+                                if have_ref {
+                                    m2 = m2.max(norm2(sub(pc[k], refp[i])));
+                                }
                             }
                         }
                     }
-                    // body forces
-                    let m = mass[i];
-                    f = add(f, scale(g, m));
-                    if gb > 0.0 {
-                        f = sub(f, scale(vi, gb * m));
-                        t = sub(t, scale(wi, gb * inertia[i]));
-                    }
-                    fo[k] = f;
-                    to[k] = t;
-                    if let Some(half) = kick {
-                        let (im, ii) = (inv_mass[i], inv_inertia[i]);
-                        for a in 0..3 {
-                            vc[k][a] += half * f[a] * im;
-                            wc[k][a] += half * t[a] * ii;
-                        }
-                        if bad == usize::MAX && !(finite(vc[k]) && finite(wc[k]) && finite(pos[i]))
-                        {
-                            bad = i;
-                        }
-                    }
-                }
-                bad
-            })
-            .min()
-            .unwrap_or(usize::MAX);
+                    (bad, m2)
+                },
+            )
+            .reduce(|| (usize::MAX, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
         // force on each wall: fixed-order sum
         for (w, wall) in self.walls.iter_mut().enumerate() {
             let mut s = [0.0; 3];
@@ -1116,7 +1165,7 @@ impl Engine {
             }
             wall.force = s;
         }
-        bad
+        (bad, disp2)
     }
 }
 
