@@ -5,12 +5,20 @@ Workload: a dense bed (simple cubic stack at 0.99 d spacing, every neighbour tou
 on a floor, periodic in x and y, gravity, the contact law of bench/settled80k.toml
 (LAMMPS gran/hertz/history numbers). Writes bench/scaling.png and prints a table.
 
+With ``--peers`` (the default when ``lmp`` or ``liggghts`` is on PATH) each bed is also
+written as a LAMMPS data file and run by the peers' shipped benchmark inputs
+(``lammps_hertz_history.in``, ``liggghts_hertz_history.in`` from ../shared/bench, only
+the data file and the step count changed), on one MPI rank; the plot shows all codes.
+
     python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
+                            [--peers | --no-peers]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,6 +29,45 @@ from grainflow import Simulation
 from grainflow.io import H5MDWriter
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import peers  # noqa: E402  (bench/peers.py, next to this file)
+
+PEER_KEYS = ("lammps", "liggghts")
+
+
+def run_peers_on(sim: Simulation, steps: int, work: Path) -> dict[str, float]:
+    """Particle-steps per second of each installed peer on the state of ``sim``."""
+    shared = Path(os.environ.get("GRAINFLOW_SHARED_BENCH", peers.DEFAULT_SHARED_BENCH))
+    data = work / "bed.data"
+    sim.write_lammps_data(data)
+    out: dict[str, float] = {}
+    for key in PEER_KEYS:
+        peer = peers.PEERS[key]
+        if peers.find_executable(peer.executable) is None:
+            continue
+        lines = []
+        for line in (shared / peer.input_file).read_text().splitlines():
+            word = line.split()[0] if line.split() else ""
+            if word == "read_data":
+                line = "read_data       bed.data"
+            elif word == "run":
+                line = f"run             {steps}"
+            elif word == "thermo":
+                line = f"thermo          {steps}"
+            lines.append(line)
+        inp = work / f"{key}.in"
+        inp.write_text("\n".join(lines) + "\n")
+        argv = peers.peer_command(peer, 1, inp.name, f"{key}.log")
+        if argv is None:
+            continue
+        env = dict(os.environ, OMP_NUM_THREADS="1")
+        res = peers.run_command(argv, cwd=work, stdout_path=work / f"{key}.out", env=env)
+        loop = peers.parse_loop_time((work / f"{key}.out").read_text(errors="replace"))
+        if res["returncode"] != 0 or loop is None:
+            print(f"[scaling] {peer.code} failed on N={sim.n}; see {work / (key + '.out')}")
+            continue
+        out[key] = loop["atoms"] * loop["steps"] / loop["loop_time_s"]
+    return out
 
 
 def bed(n: int, threads: int) -> Simulation:
@@ -58,17 +105,30 @@ def bed(n: int, threads: int) -> Simulation:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
-    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--steps", type=int, default=100, help="fewest steps per size")
+    ap.add_argument(
+        "--work",
+        type=float,
+        default=2e7,
+        help="particle-steps per measurement: small beds run more steps (less noise)",
+    )
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--png", default=str(HERE / "scaling.png"))
+    have_peer = any(peers.find_executable(peers.PEERS[k].executable) for k in PEER_KEYS)
+    ap.add_argument("--peers", action=argparse.BooleanOptionalAction, default=have_peer)
     args = ap.parse_args()
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
         sim = bed(n, args.threads)
+        steps = max(args.steps, int(args.work / sim.n))
+        peer_ps: dict[str, float] = {}
+        if args.peers:
+            with tempfile.TemporaryDirectory() as tmp:
+                peer_ps = run_peers_on(sim, steps, Path(tmp))
         sim.prepare()
         sim.run_steps(10)  # warm up
         t0 = time.perf_counter()
-        sim.run_steps(args.steps)
+        sim.run_steps(steps)
         t = time.perf_counter() - t0
         o = sim.observables()
         with tempfile.TemporaryDirectory() as tmp:
@@ -90,18 +150,24 @@ def main() -> None:
         rows.append(
             {
                 "n": sim.n,
-                "ps": sim.n * args.steps / t,
-                "ns_per_ps": t / (sim.n * args.steps) * 1e9,
+                "steps": steps,
+                "ps": sim.n * steps / t,
+                "ns_per_ps": t / (sim.n * steps) * 1e9,
                 "bytes_per_particle": sim.engine.memory_bytes / sim.n,
                 "contacts_per_particle": 2 * o["contact_count"] / sim.n,
                 "h5_frame_s": t_h5,
+                "peers": peer_ps,
             }
         )
         r = rows[-1]
+        ratios = "  ".join(
+            f"{k} {v:.3e} (grainflow/{k} {r['ps'] / v:.2f})" for k, v in peer_ps.items()
+        )
         print(
-            f"N={r['n']:>8d}  {r['ps']:.3e} particle-steps/s  {r['ns_per_ps']:.1f} ns  "
+            f"N={r['n']:>8d}  {steps} steps  {r['ps']:.3e} particle-steps/s  "
+            f"{r['ns_per_ps']:.1f} ns  "
             f"{r['bytes_per_particle']:.0f} B/particle  C={r['contacts_per_particle']:.2f}  "
-            f"H5MD frame {r['h5_frame_s']:.3f} s",
+            f"H5MD frame {r['h5_frame_s']:.3f} s  {ratios}",
             flush=True,
         )
     costs = np.array([r["ns_per_ps"] for r in rows])
@@ -118,6 +184,15 @@ def main() -> None:
         "o-",
         label=f"grainflow, {args.threads} thread(s)",
     )
+    for key in PEER_KEYS:
+        pts = [(r["n"], r["peers"][key]) for r in rows if key in r["peers"]]
+        if pts:
+            ax.semilogx(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                "s--",
+                label=f"{peers.PEERS[key].code} {peers.PEERS[key].style}, 1 rank",
+            )
     ax.set_xlabel("particles")
     ax.set_ylabel("particle-steps per second")
     ax.set_ylim(bottom=0)
