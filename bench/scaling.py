@@ -5,6 +5,8 @@ Workload: a dense bed (simple cubic stack at 0.99 d spacing, every neighbour tou
 on a floor, periodic in x and y, gravity, the contact law of bench/settled80k.toml
 (LAMMPS gran/hertz/history numbers). Writes bench/scaling.png and prints a table.
 
+Small beds repeat each measurement (best of up to 5, see ``--work``); the step count is
+the same for every size, so that every bed is still the dense stack when timed.
 With ``--peers`` (the default when ``lmp`` or ``liggghts`` is on PATH) each bed is also
 written as a LAMMPS data file and run by the peers' shipped benchmark inputs
 (``lammps_hertz_history.in``, ``liggghts_hertz_history.in`` from ../shared/bench, only
@@ -105,12 +107,13 @@ def bed(n: int, threads: int) -> Simulation:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
-    ap.add_argument("--steps", type=int, default=100, help="fewest steps per size")
+    ap.add_argument("--steps", type=int, default=100, help="steps per measurement")
     ap.add_argument(
         "--work",
         type=float,
         default=2e7,
-        help="particle-steps per measurement: small beds run more steps (less noise)",
+        help="small beds repeat the measurement (best of up to 5) to reach this many "
+        "particle-steps; the step count stays the same, so that the bed stays dense",
     )
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--png", default=str(HERE / "scaling.png"))
@@ -119,17 +122,23 @@ def main() -> None:
     args = ap.parse_args()
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
-        sim = bed(n, args.threads)
-        steps = max(args.steps, int(args.work / sim.n))
+        steps = args.steps
+        repeat = int(min(5, max(1, args.work // (n * steps))))
         peer_ps: dict[str, float] = {}
         if args.peers:
-            with tempfile.TemporaryDirectory() as tmp:
-                peer_ps = run_peers_on(sim, steps, Path(tmp))
-        sim.prepare()
-        sim.run_steps(10)  # warm up
-        t0 = time.perf_counter()
-        sim.run_steps(steps)
-        t = time.perf_counter() - t0
+            for _ in range(repeat):
+                with tempfile.TemporaryDirectory() as tmp:
+                    got = run_peers_on(bed(n, args.threads), steps, Path(tmp))
+                for k, v in got.items():
+                    peer_ps[k] = max(v, peer_ps.get(k, 0.0))
+        t = float("inf")
+        for _ in range(repeat):
+            sim = bed(n, args.threads)
+            sim.prepare()
+            sim.run_steps(10)  # warm up
+            t0 = time.perf_counter()
+            sim.run_steps(steps)
+            t = min(t, time.perf_counter() - t0)
         o = sim.observables()
         with tempfile.TemporaryDirectory() as tmp:
             w = H5MDWriter(
@@ -151,6 +160,7 @@ def main() -> None:
             {
                 "n": sim.n,
                 "steps": steps,
+                "repeat": repeat,
                 "ps": sim.n * steps / t,
                 "ns_per_ps": t / (sim.n * steps) * 1e9,
                 "bytes_per_particle": sim.engine.memory_bytes / sim.n,
@@ -164,7 +174,7 @@ def main() -> None:
             f"{k} {v:.3e} (grainflow/{k} {r['ps'] / v:.2f})" for k, v in peer_ps.items()
         )
         print(
-            f"N={r['n']:>8d}  {steps} steps  {r['ps']:.3e} particle-steps/s  "
+            f"N={r['n']:>8d}  {steps} steps best of {repeat}  {r['ps']:.3e} particle-steps/s  "
             f"{r['ns_per_ps']:.1f} ns  "
             f"{r['bytes_per_particle']:.0f} B/particle  C={r['contacts_per_particle']:.2f}  "
             f"H5MD frame {r['h5_frame_s']:.3f} s  {ratios}",
