@@ -173,18 +173,20 @@ def write_input(
     steps: int = DEFAULT_STEPS,
     thermo_every: int | None = None,
     rotational_ke: bool = False,
+    data_file: str | None = None,
 ) -> Path:
     """Input file for ``peer`` in ``work_dir``, adapted to ``steps``.
 
-    With the defaults (3000 steps, shipped thermo interval, no rotational KE)
-    this is the shipped file itself. Otherwise a derived copy is written with the
-    ``run`` line (and ``thermo`` interval, default ``steps // 3``) replaced and,
-    if asked, ``compute erotate/sphere`` added to the thermo output.
+    With the defaults (3000 steps, shipped thermo interval, no rotational KE, the
+    shipped data file) this is the shipped file itself. Otherwise a derived copy is
+    written with the ``run`` line (and ``thermo`` interval, default ``steps // 3``)
+    replaced, ``read_data`` pointed at ``data_file`` (a name in ``work_dir``) if given
+    and, if asked, ``compute erotate/sphere`` added to the thermo output.
     """
     peer = PEERS[peer] if isinstance(peer, str) else peer
     work = Path(work_dir)
     base = work / peer.input_file
-    if steps == DEFAULT_STEPS and thermo_every is None and not rotational_ke:
+    if steps == DEFAULT_STEPS and thermo_every is None and not rotational_ke and data_file is None:
         return base
     if thermo_every is None:
         thermo_every = 1000 if steps == DEFAULT_STEPS else max(1, steps // 3)
@@ -193,6 +195,8 @@ def write_input(
         word = line.split()[0] if line.split() else ""
         if word == "run":
             line = f"run             {steps}"
+        elif word == "read_data" and data_file is not None:
+            line = f"read_data       {data_file}"
         elif word == "thermo":
             line = f"thermo          {thermo_every}"
         elif word == "thermo_style" and rotational_ke:
@@ -200,6 +204,8 @@ def write_input(
             line = "thermo_style    custom step atoms ke c_erot cpu"
         out_lines.append(line)
     suffix = f".s{steps}.t{thermo_every}" + (".erot" if rotational_ke else "")
+    if data_file is not None:
+        suffix += "." + Path(data_file).stem
     path = work / (Path(peer.input_file).stem + suffix + ".in")
     path.write_text("\n".join(out_lines) + "\n")
     return path
@@ -349,6 +355,7 @@ def run_peer(
     timeout_s: float | None = DEFAULT_TIMEOUT_S,
     rotational_ke: bool = False,
     prepare: bool = True,
+    data_file: str | None = None,
 ) -> dict | None:
     """Run one peer input on ``ranks`` MPI ranks and return its figures.
 
@@ -357,7 +364,8 @@ def run_peer(
     ``kinetic_energy`` (translational KE at the last step, J), ``thermo``
     (all thermo rows), ``version``, ``wall_s``, ``peak_rss_kb`` (largest rank),
     ``command``, ``log``. Returns None, printing why, when the executable or
-    ``mpirun`` is missing; raises PeerError when the run fails.
+    ``mpirun`` is missing; raises PeerError when the run fails. ``data_file``: run the
+    input on this data file (a name in the work folder) instead of the workload's.
     """
     peer = PEERS[peer] if isinstance(peer, str) else peer
     if ranks < 1:
@@ -365,7 +373,9 @@ def run_peer(
     work = Path(work_dir) if work_dir is not None else DEFAULT_WORK_DIR
     if prepare:
         work = prepare_workdir(work)
-    input_path = write_input(peer, work, steps=steps, rotational_ke=rotational_ke)
+    input_path = write_input(
+        peer, work, steps=steps, rotational_ke=rotational_ke, data_file=data_file
+    )
     tag = f"{peer.key}.np{ranks}.s{steps}"
     log_path = work / f"{tag}.log"
     out_path = work / f"{tag}.out"

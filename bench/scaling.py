@@ -9,8 +9,9 @@ Small beds repeat each measurement (best of up to 5, see ``--work``); the step c
 the same for every size, so that every bed is still the dense stack when timed.
 With ``--peers`` (the default when ``lmp`` or ``liggghts`` is on PATH) each bed is also
 written as a LAMMPS data file and run by the peers' shipped benchmark inputs
-(``lammps_hertz_history.in``, ``liggghts_hertz_history.in`` from ../shared/bench, only
-the data file and the step count changed), on one MPI rank; the plot shows all codes.
+(``lammps_hertz_history.in``, ``liggghts_hertz_history.in`` from ../shared/bench, through
+``peers.run_peer``: only the data file, the step count and the thermo interval change),
+on one MPI rank; the plot shows all codes.
 
     python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
                             [--peers | --no-peers]
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -37,38 +39,26 @@ import peers  # noqa: E402  (bench/peers.py, next to this file)
 PEER_KEYS = ("lammps", "liggghts")
 
 
-def run_peers_on(sim: Simulation, steps: int, work: Path) -> dict[str, float]:
-    """Particle-steps per second of each installed peer on the state of ``sim``."""
+def run_peers_on(sim: Simulation, steps: int, work: Path, repeat: int) -> dict[str, float]:
+    """Best particle-steps per second of each installed peer on the state of ``sim``,
+    over ``repeat`` runs of the same input."""
     shared = Path(os.environ.get("GRAINFLOW_SHARED_BENCH", peers.DEFAULT_SHARED_BENCH))
-    data = work / "bed.data"
-    sim.write_lammps_data(data)
+    sim.write_lammps_data(work / "bed.data")
     out: dict[str, float] = {}
     for key in PEER_KEYS:
         peer = peers.PEERS[key]
-        if peers.find_executable(peer.executable) is None:
-            continue
-        lines = []
-        for line in (shared / peer.input_file).read_text().splitlines():
-            word = line.split()[0] if line.split() else ""
-            if word == "read_data":
-                line = "read_data       bed.data"
-            elif word == "run":
-                line = f"run             {steps}"
-            elif word == "thermo":
-                line = f"thermo          {steps}"
-            lines.append(line)
-        inp = work / f"{key}.in"
-        inp.write_text("\n".join(lines) + "\n")
-        argv = peers.peer_command(peer, 1, inp.name, f"{key}.log")
-        if argv is None:
-            continue
-        env = dict(os.environ, OMP_NUM_THREADS="1")
-        res = peers.run_command(argv, cwd=work, stdout_path=work / f"{key}.out", env=env)
-        loop = peers.parse_loop_time((work / f"{key}.out").read_text(errors="replace"))
-        if res["returncode"] != 0 or loop is None:
-            print(f"[scaling] {peer.code} failed on N={sim.n}; see {work / (key + '.out')}")
-            continue
-        out[key] = loop["atoms"] * loop["steps"] / loop["loop_time_s"]
+        shutil.copyfile(shared / peer.input_file, work / peer.input_file)
+        for _ in range(repeat):
+            try:
+                res = peers.run_peer(
+                    peer, 1, steps, work_dir=work, prepare=False, data_file="bed.data"
+                )
+            except peers.PeerError as e:
+                print(f"[scaling] {peer.code} failed on N={sim.n}: {e}")
+                break
+            if res is None:
+                break
+            out[key] = max(res["particle_steps_per_s"], out.get(key, 0.0))
     return out
 
 
@@ -126,11 +116,8 @@ def main() -> None:
         repeat = int(min(5, max(1, args.work // (n * steps))))
         peer_ps: dict[str, float] = {}
         if args.peers:
-            for _ in range(repeat):
-                with tempfile.TemporaryDirectory() as tmp:
-                    got = run_peers_on(bed(n, args.threads), steps, Path(tmp))
-                for k, v in got.items():
-                    peer_ps[k] = max(v, peer_ps.get(k, 0.0))
+            with tempfile.TemporaryDirectory() as tmp:
+                peer_ps = run_peers_on(bed(n, args.threads), steps, Path(tmp), repeat)
         t = float("inf")
         for _ in range(repeat):
             sim = bed(n, args.threads)

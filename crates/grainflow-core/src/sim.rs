@@ -766,13 +766,17 @@ impl Engine {
                         let i = o + k;
                         let im = p.inv_mass[i];
                         let ii = p.inv_inertia[i];
-                        let f = p.force[i];
-                        let t = p.torque[i];
-                        for a in 0..3 {
-                            v[k][a] += half * f[a] * im;
-                            w[k][a] += half * t[a] * ii;
-                            x[k][a] += dt * v[k][a];
-                        }
+                        open_step(
+                            &mut x[k],
+                            &mut v[k],
+                            &mut w[k],
+                            p.force[i],
+                            p.torque[i],
+                            im,
+                            ii,
+                            half,
+                            dt,
+                        );
                         if have_ref {
                             m2 = m2.max(norm2(sub(x[k], refp[i])));
                         }
@@ -1142,11 +1146,9 @@ impl Engine {
                             }
                             if open {
                                 // the next step's opening half kick and drift
-                                for a in 0..3 {
-                                    vc[k][a] += half * f[a] * im;
-                                    wc[k][a] += half * t[a] * ii;
-                                    pc[k][a] += dt_full * vc[k][a];
-                                }
+                                open_step(
+                                    &mut pc[k], &mut vc[k], &mut wc[k], f, t, im, ii, half, dt_full,
+                                );
                                 if have_ref {
                                     m2 = m2.max(norm2(sub(pc[k], refp[i])));
                                 }
@@ -1166,6 +1168,29 @@ impl Engine {
             wall.force = s;
         }
         (bad, disp2)
+    }
+}
+
+/// The opening half kick and drift of velocity Verlet for one particle:
+/// `v += dt/2 F/m`, `w += dt/2 T/I`, `x += dt v`. The stand-alone pass and the pass
+/// that fuses it into the previous step both call this, so their bits agree.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn open_step(
+    x: &mut V3,
+    v: &mut V3,
+    w: &mut V3,
+    f: V3,
+    t: V3,
+    im: f64,
+    ii: f64,
+    half: f64,
+    dt: f64,
+) {
+    for a in 0..3 {
+        v[a] += half * f[a] * im;
+        w[a] += half * t[a] * ii;
+        x[a] += dt * v[a];
     }
 }
 
