@@ -945,14 +945,36 @@ def _normal_hertz_rows(
     rows.close(f"{label}: restitution", 1.0, imp.restitution, 0.01)
 
 
+def _hertz_panels(time_unit: str) -> list[dict[str, Any]]:
+    """Empty force-time and force-overlap panels of the Hertz impact tests."""
+    return [
+        {
+            "title": "force vs time",
+            "xlabel": f"t ({time_unit})",
+            "ylabel": "F_n (kN)",
+            "series": [],
+        },
+        {"title": "force vs overlap", "xlabel": "overlap (um)", "ylabel": "F_n (kN)", "series": []},
+    ]
+
+
+def _add_hertz_series(
+    panels: list[dict[str, Any]], name: str, imp: Impact, tt: Any, ff: Any, t_scale: float
+) -> None:
+    """One material's engine and Hertz curves on :func:`_hertz_panels` (time in the
+    panels' unit: seconds times ``t_scale``)."""
+    panels[0]["series"] += [
+        {"x": imp.time * t_scale, "y": imp.force_normal / 1e3, "label": f"{name} engine"},
+        {"x": tt * t_scale, "y": ff / 1e3, "style": "k:", "label": f"{name} Hertz"},
+    ]
+    panels[1]["series"].append({"x": imp.overlap * 1e6, "y": imp.force_normal / 1e3, "label": name})
+
+
 @benchmark("co1_two_spheres")
 def _co1(ctx: _Ctx) -> list[Row]:
     """Elastic normal impact of two identical spheres, R = 10 mm, 10 m/s each."""
     rows = _Rows("co1_two_spheres")
-    panels: list[dict[str, Any]] = [
-        {"title": "force vs time", "xlabel": "t (us)", "ylabel": "F_n (kN)", "series": []},
-        {"title": "force vs overlap", "xlabel": "overlap (um)", "ylabel": "F_n (kN)", "series": []},
-    ]
+    panels = _hertz_panels("us")
     for mat in (GLASS, LIMESTONE):
         b = Sphere(mat, 0.010, (0.0, 0.0, -10.0))
         t = Sphere(mat, 0.010, (0.0, 0.0, 10.0))
@@ -960,13 +982,7 @@ def _co1(ctx: _Ctx) -> list[Row]:
         p = pair_properties(b, t)
         _normal_hertz_rows(rows, mat.name, imp, p["E_star"], p["R_star"], p["m_star"], 20.0)
         tt, ff = _hertz_curve(p["E_star"], p["R_star"], p["m_star"], 20.0)
-        panels[0]["series"] += [
-            {"x": imp.time * 1e6, "y": imp.force_normal / 1e3, "label": f"{mat.name} engine"},
-            {"x": tt * 1e6, "y": ff / 1e3, "style": "k:", "label": f"{mat.name} Hertz"},
-        ]
-        panels[1]["series"].append(
-            {"x": imp.overlap * 1e6, "y": imp.force_normal / 1e3, "label": mat.name}
-        )
+        _add_hertz_series(panels, mat.name, imp, tt, ff, 1e6)
     ctx.figure(rows.test, panels)
     return rows.rows
 
@@ -975,23 +991,14 @@ def _co1(ctx: _Ctx) -> list[Row]:
 def _co2(ctx: _Ctx) -> list[Row]:
     """Elastic normal impact of a sphere (R = 0.1 m, 0.2 m/s) with a rigid plane."""
     rows = _Rows("co2_sphere_plane")
-    panels: list[dict[str, Any]] = [
-        {"title": "force vs time", "xlabel": "t (ms)", "ylabel": "F_n (kN)", "series": []},
-        {"title": "force vs overlap", "xlabel": "overlap (um)", "ylabel": "F_n (kN)", "series": []},
-    ]
+    panels = _hertz_panels("ms")
     for mat in (AL_ALLOY_T2, MG_ALLOY):
         b = Sphere(mat, 0.10, (0.0, 0.0, -0.2))
         imp = measure_impact(_hertz(), b, _plane(mat), steps_per_contact=ctx.spc())
         es = mat.youngs_modulus / (1.0 - mat.poisson_ratio**2)  # rigid plane
         _normal_hertz_rows(rows, mat.name, imp, es, b.radius, b.mass, 0.2)
         tt, ff = _hertz_curve(es, b.radius, b.mass, 0.2)
-        panels[0]["series"] += [
-            {"x": imp.time * 1e3, "y": imp.force_normal / 1e3, "label": f"{mat.name} engine"},
-            {"x": tt * 1e3, "y": ff / 1e3, "style": "k:", "label": f"{mat.name} Hertz"},
-        ]
-        panels[1]["series"].append(
-            {"x": imp.overlap * 1e6, "y": imp.force_normal / 1e3, "label": mat.name}
-        )
+        _add_hertz_series(panels, mat.name, imp, tt, ff, 1e3)
     ctx.figure(rows.test, panels)
     return rows.rows
 
