@@ -55,6 +55,22 @@ pub enum NormalKind {
     Jkr,
 }
 
+impl NormalKind {
+    /// True when the elastic part is Hertz's, k_h sqrt(R* delta) delta (contact time,
+    /// elastic energy and the reference impact speed then follow Hertz); false for the
+    /// linear-spring laws (linear, hysteretic).
+    pub fn hertzian(self) -> bool {
+        match self {
+            NormalKind::Hertz
+            | NormalKind::KuwabaraKono
+            | NormalKind::Dmt
+            | NormalKind::Jkr
+            | NormalKind::Fractional => true,
+            NormalKind::Linear | NormalKind::Hysteretic => false,
+        }
+    }
+}
+
 /// Tangential force law.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]

@@ -413,7 +413,7 @@ impl Engine {
             p.image.push(img);
         }
         self.wall_hist.resize(p.len() * nw, [0.0; 4]);
-        if self.config.contact.normal == crate::config::NormalKind::Fractional {
+        if self.config.contact.normal == NormalKind::Fractional {
             self.wall_frac.resize(p.len() * nw, Vec::new());
             self.nlist.with_frac = true;
         }
@@ -546,17 +546,12 @@ impl Engine {
                 let law = *self.law(a as u32, b);
                 let v = if vref.is_nan() {
                     // Hertz: v such that delta_max = 0.01 min radius
-                    match law.normal {
-                        NormalKind::Hertz
-                        | NormalKind::KuwabaraKono
-                        | NormalKind::Dmt
-                        | NormalKind::Jkr
-                        | NormalKind::Fractional => {
-                            let k = law.kn * reff.sqrt();
-                            let d: f64 = 0.01 * min_r;
-                            (0.8 * k * d.powf(2.5) / meff).sqrt()
-                        }
-                        NormalKind::Linear | NormalKind::Hysteretic => 1.0,
+                    if law.normal.hertzian() {
+                        let k = law.kn * reff.sqrt();
+                        let d: f64 = 0.01 * min_r;
+                        (0.8 * k * d.powf(2.5) / meff).sqrt()
+                    } else {
+                        1.0
                     }
                 } else {
                     vref

@@ -297,18 +297,15 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
 pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: Hist) -> f64 {
     let sq = (r_eff * delta).sqrt();
     let en = match law.normal {
-        NormalKind::Linear => 0.5 * law.kn * delta * delta,
-        NormalKind::Hertz
-        | NormalKind::KuwabaraKono
-        | NormalKind::Dmt
-        | NormalKind::Jkr
-        | NormalKind::Fractional => 0.4 * law.kn * sq * delta * delta,
+        k if k.hertzian() => 0.4 * law.kn * sq * delta * delta,
         NormalKind::Hysteretic => {
             // energy recoverable along the unloading branch from delta to delta0
             let d0 = (1.0 - law.kn / law.k2) * hist[3].max(delta);
             let x = (delta - d0).max(0.0);
             0.5 * law.k2 * x * x
         }
+        // linear
+        _ => 0.5 * law.kn * delta * delta,
     };
     let hist = hist_t(&hist);
     let kt = match law.tangential {
@@ -322,30 +319,24 @@ pub fn elastic_energy(law: &PairLaw, delta: f64, r_eff: f64, hist: Hist) -> f64 
 /// Collision time of a pair hitting at relative normal speed `v` (undamped Hertz, or
 /// the damped linear law where the speed does not matter).
 pub fn contact_time(law: &PairLaw, m_eff: f64, r_eff: f64, v: f64) -> f64 {
-    match law.normal {
-        NormalKind::Linear | NormalKind::Hysteretic => {
-            // the hysteretic law is resolved on its stiffer unloading branch
-            let k = law.kn.max(law.k2);
-            let c = law.cn_abs + law.cn_rel * (m_eff * k).sqrt();
-            let w0 = k / m_eff;
-            let eta = c / (2.0 * m_eff);
-            let w2 = w0 - eta * eta;
-            if w2 > 0.0 {
-                std::f64::consts::PI / w2.sqrt()
-            } else {
-                std::f64::consts::PI / w0.sqrt()
-            }
-        }
-        NormalKind::Hertz
-        | NormalKind::KuwabaraKono
-        | NormalKind::Dmt
-        | NormalKind::Jkr
-        | NormalKind::Fractional => {
-            // F = K delta^{3/2}, K = k_h sqrt(R*): delta_max = (5 m* v^2 / (4 K))^{2/5},
-            // t_c = 2.9432 delta_max / v.
-            let k = law.kn * r_eff.sqrt();
-            let dmax = (1.25 * m_eff * v * v / k).powf(0.4);
-            2.943_2 * dmax / v
+    if law.normal.hertzian() {
+        // F = K delta^{3/2}, K = k_h sqrt(R*): delta_max = (5 m* v^2 / (4 K))^{2/5},
+        // t_c = 2.9432 delta_max / v.
+        let k = law.kn * r_eff.sqrt();
+        let dmax = (1.25 * m_eff * v * v / k).powf(0.4);
+        2.943_2 * dmax / v
+    } else {
+        // linear and hysteretic: the hysteretic law is resolved on its stiffer
+        // unloading branch
+        let k = law.kn.max(law.k2);
+        let c = law.cn_abs + law.cn_rel * (m_eff * k).sqrt();
+        let w0 = k / m_eff;
+        let eta = c / (2.0 * m_eff);
+        let w2 = w0 - eta * eta;
+        if w2 > 0.0 {
+            std::f64::consts::PI / w2.sqrt()
+        } else {
+            std::f64::consts::PI / w0.sqrt()
         }
     }
 }

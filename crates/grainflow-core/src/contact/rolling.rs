@@ -33,33 +33,11 @@ pub fn couple(
             }
         }
         RollingKind::Spring => {
-            let old = hist_t(h);
-            let on = dot(old, n);
-            let mut th = old;
-            if on != 0.0 {
-                let o2 = norm2(old);
-                th = sub(old, scale(n, on));
-                let t2 = norm2(th);
-                if t2 > 0.0 {
-                    th = scale(th, (o2 / t2).sqrt());
-                }
-            }
-            th = add(th, scale(w_roll, dt));
-            let mut mr = scale(th, -law.k_r);
+            // the tangential spring's algorithm on the rolling angle: rotated into the
+            // tangent plane keeping its length, advanced by w_roll dt, capped at
+            // mu_r R* F_n (no damping)
             let cap = law.mu_r * r_eff * f;
-            let m2 = norm2(mr);
-            if m2 > cap * cap {
-                mr = scale(mr, if m2 > 0.0 { cap / m2.sqrt() } else { 0.0 });
-                th = if law.k_r > 0.0 {
-                    scale(mr, -1.0 / law.k_r)
-                } else {
-                    [0.0; 3]
-                };
-            }
-            h[0] = th[0];
-            h[1] = th[1];
-            h[2] = th[2];
-            m = mr;
+            m = super::tangential::spring::force(law.k_r, 0.0, n, w_roll, cap, h, dt);
         }
     }
     if law.twisting == TwistingKind::Spring {
