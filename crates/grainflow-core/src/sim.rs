@@ -89,10 +89,6 @@ pub struct Engine {
     /// the state): [kick+drift, rebuild check, rebuild, pair forces, gather+walls, kick].
     #[serde(skip)]
     pub timers: [f64; 6],
-    /// Per particle: sum of the forces and of n x F_t over its own list row, written by
-    /// the pair pass and read by the gather pass of the same step (scratch, not state).
-    #[serde(skip)]
-    row_sum: Vec<(V3, V3)>,
     /// Per particle: sum of the rolling/twisting couples over its own row (scratch).
     #[serde(skip)]
     row_couple: Vec<V3>,
@@ -258,7 +254,6 @@ impl Engine {
             next_id: 1, // ids start at 1, as in LAMMPS data files
             pool: None,
             timers: [0.0; 6],
-            row_sum: Vec::new(),
             row_couple: Vec::new(),
             scratch: Default::default(),
             config,
@@ -480,7 +475,6 @@ impl Engine {
             + b(&nl.ref_pos)
             + b(&self.wall_hist)
             + b(&self.wall_force)
-            + b(&self.row_sum)
     }
 
     /// Slot indices ordered by particle id (the order arrays are shown to users).
@@ -822,7 +816,7 @@ impl Engine {
     fn compute_pair_forces(&mut self, update_history: bool) {
         let dt = if update_history { self.dt } else { 0.0 };
         let n = self.particles.len();
-        let p = &self.particles;
+        let p = &mut self.particles;
         let nl = &mut self.nlist;
         let table = &self.table;
         let nm = self.n_mat;
@@ -830,7 +824,6 @@ impl Engine {
         {
             let row_start = &nl.row_start;
             let jv = &nl.j;
-            self.row_sum.resize(n, ([0.0; 3], [0.0; 3]));
             let pairs_ptr = SyncPtr(nl.pairs.as_mut_ptr());
             let rev_pos = &nl.rev_pos[..];
             let touched = split_by_rows(&mut nl.touched, row_start, n);
@@ -868,7 +861,7 @@ impl Engine {
             let shifts = &nl.shifts;
             let slices: Vec<_> = slices
                 .into_iter()
-                .zip(self.row_sum.chunks_mut(CHUNK))
+                .zip(p.force.chunks_mut(CHUNK).zip(p.torque.chunks_mut(CHUNK)))
                 .zip(cslices)
                 .zip(fslices)
                 .map(|((((f, a, h), r), c), fr)| (f, a, h, r, c, fr))
@@ -950,7 +943,6 @@ impl Engine {
         let g = self.gravity;
         let gb = self.gamma_b;
         let nl = &self.nlist;
-        let row_sum = &self.row_sum;
         let p = &mut self.particles;
         let (radius, mass, inertia, material) = (&p.radius, &p.mass, &p.inertia, &p.material);
         let refp = &nl.ref_pos;
@@ -1011,7 +1003,8 @@ impl Engine {
                     for k in 0..fo.len() {
                         let i = o + k;
                         let (vi, wi) = (vc[k], wc[k]);
-                        let (mut f, mut cs) = row_sum[i];
+                        // the pair pass left the sums over i's own row in force/torque
+                        let (mut f, mut cs) = (fo[k], to[k]);
                         let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
                         // pair forces are stored in reverse-index order: a sequential read
                         for pd in &nl.pairs[rev] {
@@ -1229,6 +1222,10 @@ struct PairCtx<'a> {
     frac_scale: f64,
 }
 
+/// Per row sums of one chunk, written into the particles' force and torque arrays (read
+/// back and completed by the gather pass): the force on i and the sum of n x F_t.
+type RowSums<'a> = (&'a mut [V3], &'a mut [V3]);
+
 /// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
 type Couples<'a> = Option<(&'a mut [Hist], &'a mut [V3], &'a mut [V3])>;
 
@@ -1246,7 +1243,7 @@ type PairChunkFn = fn(
     usize,
     &mut [bool],
     &mut [Hist],
-    &mut [(V3, V3)],
+    RowSums<'_>,
     Couples<'_>,
     Option<&mut [Vec<f64>]>,
 );
@@ -1258,7 +1255,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     first: usize,
     chunk: &mut [bool],
     hchunk: &mut [Hist],
-    rsum: &mut [(V3, V3)],
+    (fsums, csums): RowSums<'_>,
     mut cpl: Couples<'_>,
     mut frac: Option<&mut [Vec<f64>]>,
 ) {
@@ -1423,7 +1420,8 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 msum = add(msum, m);
             }
         }
-        rsum[i - first] = (fsum, csum);
+        fsums[i - first] = fsum;
+        csums[i - first] = csum;
         if let Some((_, _, rc)) = cpl.as_mut() {
             rc[i - first] = msum;
         }
