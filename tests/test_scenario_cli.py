@@ -284,3 +284,25 @@ def test_state_written_as_lammps_data_reads_back_exactly(tmp_path):
     back.add_lammps_data(tmp_path / "state.data")
     for k in ("id", "position", "velocity", "angular_velocity", "radius", "mass"):
         np.testing.assert_array_equal(sim.array(k), back.array(k), err_msg=k)
+
+
+def test_run_calls_back_at_each_multiple_of_every_and_at_the_end():
+    """Frames fall on the step nearest each multiple of ``every`` (not on multiples of a
+    rounded step count, which drift), plus the end; a multiple within half an interval
+    of the end is the end."""
+    sim = Simulation(3, (0, 0, 0), (0.01, 0.01, 0.01), (True, True, True), dt=1e-6)
+    sim.add_material("m", 2500.0, 1e8, 0.3)
+    sim.set_contact("hertz", restitution=0.8)
+    sim.add_particles(5e-4, [[0.002, 0.005, 0.005], [0.008, 0.005, 0.005]])
+    steps: list[int] = []
+
+    def cb(s: Simulation) -> None:
+        steps.append(s.step)
+
+    # every = 19.4 steps: rounding it to 19 would give a 6th frame at step 95 and a
+    # 7th at 97
+    sim.run(97e-6, every=19.44e-6, callback=cb)
+    assert steps == [19, 39, 58, 78, 97]
+    steps.clear()
+    sim.run(107e-6, every=19.44e-6, callback=cb)
+    assert [s - 97 for s in steps] == [19, 39, 58, 78, 97, 107]

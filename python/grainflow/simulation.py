@@ -668,12 +668,23 @@ class Simulation:
         progress: bool = False,
     ) -> None:
         """Advance by ``duration`` seconds (rounded to whole steps). With ``every``, call
-        ``callback(sim)`` at each multiple of ``every`` after the start; a callback that
-        returns True stops the run early. ``progress`` shows a progress bar."""
+        ``callback(sim)`` at the step nearest each multiple of ``every`` after the start,
+        and at the end (a multiple less than half an interval before the end is the end);
+        a callback that returns True stops the run early. ``progress`` shows a progress
+        bar."""
         self.prepare()
         dt = self.dt
         total = max(int(round(duration / dt)), 0)
-        chunk = total if every is None else max(int(round(every / dt)), 1)
+        interval = None if every is None else max(every / dt, 1.0)
+        frame = 0
+
+        def next_stop(done: int) -> int:
+            if interval is None:
+                return total
+            target = int(round((frame + 1) * interval))
+            if target >= total or total - target < 0.5 * interval:
+                return total
+            return max(target, done + 1)
         bar = None
         if progress:
             from tqdm import tqdm
@@ -683,9 +694,10 @@ class Simulation:
         t0 = _time.perf_counter()
         try:
             while done < total:
-                n = min(chunk, total - done)
+                n = next_stop(done) - done
                 self.engine.run_steps(n)
                 done += n
+                frame += 1
                 if bar is not None:
                     el = _time.perf_counter() - t0
                     bar.set_postfix_str(f"t={self.time:.4g} s, {done / max(el, 1e-9):.0f} steps/s")

@@ -1,5 +1,5 @@
 //! The soft-sphere engine and its step loop (velocity Verlet with rotation).
-use crate::config::{EngineConfig, NormalKind};
+use crate::config::{EngineConfig, NormalKind, RollingKind, TangentialKind, TwistingKind};
 use crate::contact::{self, PairLaw};
 use crate::domain::Domain;
 use crate::error::{check_finite, check_nonneg, check_positive, Error, Result};
@@ -14,6 +14,13 @@ use serde::{Deserialize, Serialize};
 pub const DT_AUTO_FRACTION: f64 = 1.0 / 50.0;
 /// A given time step above this fraction of the shortest contact time is refused.
 pub const DT_MAX_FRACTION: f64 = 1.0 / 10.0;
+/// Automatic time step: at most this fraction of the shortest half period of the
+/// tangential, rolling and twisting springs (20 steps per half period: velocity Verlet
+/// then shifts the spring's frequency by 0.1 %).
+pub const DT_SPRING_AUTO_FRACTION: f64 = 1.0 / 20.0;
+/// A given time step above this fraction of the spring half period is refused (4 steps
+/// per half period, 2.5 times below the stability limit of velocity Verlet, 2/omega).
+pub const DT_SPRING_MAX_FRACTION: f64 = 1.0 / 4.0;
 /// Particles per parallel work item (fixed, so results do not depend on threads).
 const CHUNK: usize = 512;
 
@@ -491,9 +498,18 @@ impl Engine {
     /// The shortest contact time over the material pairs present (s), with the
     /// reference impact speed used for Hertz laws.
     pub fn estimate_contact_time(&self) -> f64 {
+        self.time_scales().0
+    }
+
+    /// The shortest normal contact duration ([`Engine::estimate_contact_time`]) and the
+    /// shortest half period of the contact springs: tangential (`pi sqrt(m_t / k_t)`,
+    /// with `1/m_t = (1 + R^2 m/I)/m*`, the rotation of both bodies included; Mindlin
+    /// `k_t` at the largest overlap of the reference impact), rolling and twisting
+    /// (`pi sqrt(I* / k)`, `1/I* = 1/I_i + 1/I_j`). The time step must resolve both.
+    fn time_scales(&self) -> (f64, f64) {
         let p = &self.particles;
         if p.is_empty() {
-            return f64::INFINITY;
+            return (f64::INFINITY, f64::INFINITY);
         }
         // smallest particle per material
         let mut rmin = vec![f64::INFINITY; self.n_mat];
@@ -511,6 +527,9 @@ impl Engine {
         let wmax = self.walls.iter().map(|w| w.max_speed()).fold(0.0, f64::max);
         let mut vref = (2.0 * vmax).max((2.0 * g * lmax).sqrt()).max(2.0 * wmax);
         let mut tc = f64::INFINITY;
+        let mut ts = f64::INFINITY;
+        // R^2 m / I: 5/2 for spheres, 2 for discs
+        let kappa = if self.dimension == 2 { 2.0 } else { 2.5 };
         let rho = |m: usize| self.config.materials[m].density;
         let min_r = rmin.iter().cloned().fold(f64::INFINITY, f64::min);
         if vref == 0.0 {
@@ -521,22 +540,24 @@ impl Engine {
             if !rmin[a].is_finite() {
                 continue;
             }
-            let (ma, _) = mass_inertia(self.dimension, rho(a), rmin[a]);
-            let mut partners: Vec<(f64, f64, u32)> = Vec::new();
+            let (ma, ia) = mass_inertia(self.dimension, rho(a), rmin[a]);
+            // (m*, R*, I*, partner material)
+            let mut partners: Vec<(f64, f64, f64, u32)> = Vec::new();
             for b in 0..self.n_mat {
                 if rmin[b].is_finite() {
-                    let (mb, _) = mass_inertia(self.dimension, rho(b), rmin[b]);
+                    let (mb, ib) = mass_inertia(self.dimension, rho(b), rmin[b]);
                     partners.push((
                         ma * mb / (ma + mb),
                         rmin[a] * rmin[b] / (rmin[a] + rmin[b]),
+                        ia * ib / (ia + ib),
                         b as u32,
                     ));
                 }
             }
             for w in &self.walls {
-                partners.push((ma, rmin[a], w.material));
+                partners.push((ma, rmin[a], ia, w.material));
             }
-            for (meff, reff, b) in partners {
+            for (meff, reff, ieff, b) in partners {
                 let law = *self.law(a as u32, b);
                 let v = if vref.is_nan() {
                     // Hertz: v such that delta_max = 0.01 min radius
@@ -551,9 +572,36 @@ impl Engine {
                     vref
                 };
                 tc = tc.min(contact::contact_time(&law, meff, reff, v));
+                let half_period = |inertia: f64, k: f64| {
+                    if k > 0.0 {
+                        std::f64::consts::PI * (inertia / k).sqrt()
+                    } else {
+                        f64::INFINITY
+                    }
+                };
+                let kt = match law.tangential {
+                    TangentialKind::LinearHistory => law.kt,
+                    TangentialKind::Mindlin => {
+                        // k_t = k_t0 sqrt(R* delta_max)
+                        let dmax = if law.normal.hertzian() {
+                            (1.25 * meff * v * v / (law.kn * reff.sqrt())).powf(0.4)
+                        } else {
+                            v * (meff / law.kn.max(law.k2)).sqrt()
+                        };
+                        law.kt * (reff * dmax).sqrt()
+                    }
+                    _ => 0.0,
+                };
+                ts = ts.min(half_period(meff / (1.0 + kappa), kt));
+                if law.rolling == RollingKind::Spring {
+                    ts = ts.min(half_period(ieff, law.k_r));
+                }
+                if law.twisting == TwistingKind::Spring {
+                    ts = ts.min(half_period(ieff, law.k_tw));
+                }
             }
         }
-        tc
+        (tc, ts)
     }
 
     /// Set up dt, the neighbour list and the initial forces. Called by the first run.
@@ -561,12 +609,12 @@ impl Engine {
         if self.prepared {
             return Ok(());
         }
-        let tc = self.estimate_contact_time();
+        let (tc, ts) = self.time_scales();
         self.contact_time = tc;
         if self.step > 0 && self.dt > 0.0 {
             // particles added after a run: keep the time step (time = step * dt)
         } else {
-            self.choose_dt(tc)?;
+            self.choose_dt(tc, ts)?;
         }
         if let (Some(a), true) = (self.config.contact.fractional_order, self.nlist.with_frac) {
             let mem = self.config.contact.fractional_memory.unwrap_or(4000);
@@ -577,34 +625,51 @@ impl Engine {
         self.setup_lists()
     }
 
-    fn choose_dt(&mut self, tc: f64) -> Result<()> {
+    /// dt from the normal contact duration `tc` and the spring half period `ts`: the
+    /// collision is resolved by `DT_*_FRACTION` of `tc`, the springs by
+    /// `DT_SPRING_*_FRACTION` of `ts`, whichever is shorter.
+    fn choose_dt(&mut self, tc: f64, ts: f64) -> Result<()> {
+        let spring = DT_SPRING_MAX_FRACTION * ts < DT_MAX_FRACTION * tc;
+        let (limit, auto, what) = if spring {
+            (
+                DT_SPRING_MAX_FRACTION * ts,
+                (DT_SPRING_AUTO_FRACTION * ts).min(DT_AUTO_FRACTION * tc),
+                format!(
+                    "the tangential/rolling spring half period is t_s = {ts:.4e} s (normal \
+                     contact time {tc:.4e} s), the safe limit is t_s/{:.0}",
+                    1.0 / DT_SPRING_MAX_FRACTION
+                ),
+            )
+        } else {
+            (
+                DT_MAX_FRACTION * tc,
+                (DT_AUTO_FRACTION * tc).min(DT_SPRING_AUTO_FRACTION * ts),
+                format!(
+                    "the shortest contact time is {tc:.4e} s, the safe limit is t_c/{:.0}",
+                    1.0 / DT_MAX_FRACTION
+                ),
+            )
+        };
         match self.config.dt {
             Some(dt) => {
-                if tc.is_finite() && dt > DT_MAX_FRACTION * tc {
+                if limit.is_finite() && dt > limit {
                     return Err(Error::invalid(
                         "dt",
                         dt,
-                        format!(
-                            "too large: the shortest contact time is {tc:.4e} s, the safe limit is \
-                             t_c/{:.0} = {:.4e} s (automatic: t_c/{:.0} = {:.4e} s)",
-                            1.0 / DT_MAX_FRACTION,
-                            DT_MAX_FRACTION * tc,
-                            1.0 / DT_AUTO_FRACTION,
-                            DT_AUTO_FRACTION * tc
-                        ),
+                        format!("too large: {what} = {limit:.4e} s (automatic: {auto:.4e} s)"),
                     ));
                 }
                 self.dt = dt;
             }
             None => {
-                if !tc.is_finite() {
+                if !auto.is_finite() {
                     return Err(Error::invalid(
                         "dt",
                         "auto",
                         "no particles: cannot choose a time step",
                     ));
                 }
-                self.dt = DT_AUTO_FRACTION * tc;
+                self.dt = auto;
             }
         }
         Ok(())

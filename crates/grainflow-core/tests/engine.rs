@@ -219,3 +219,46 @@ fn issue_4_history_carried_over_a_rebuild_is_cleared_on_separation() {
         assert_eq!(*h, [0.0; 4]);
     }
 }
+
+/// The automatic dt resolves the tangential spring too: with a stiff linear-history
+/// spring, 20 steps per half period pi sqrt(m_t / k_t) (1/m_t = 3.5/m* for spheres,
+/// the rotation of both included) is finer than 50 steps per normal contact and sets
+/// dt, and a given dt above a quarter of the half period is refused; with a soft spring
+/// the normal contact time sets dt. The reported contact time stays the normal one.
+#[test]
+fn auto_dt_resolves_a_stiff_tangential_spring() {
+    let np = random_particles(10, 0.02, 4e-4, 3);
+    let rmin = np.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * rmin.powi(3);
+    let m_t = 0.5 * m / 3.5;
+    let mut dts = Vec::new();
+    for kt in [100.0, 3000.0] {
+        let mut c = config(NormalKind::Linear, [true; 3], [0.02; 3]);
+        c.contact.tangential_stiffness = Some(kt);
+        let mut e = Engine::new(c).unwrap();
+        e.add_particles(np.clone()).unwrap();
+        e.prepare().unwrap();
+        let ts = std::f64::consts::PI * (m_t / kt).sqrt();
+        use grainflow_core::sim::{DT_AUTO_FRACTION, DT_SPRING_AUTO_FRACTION};
+        if kt > 1000.0 {
+            let want = DT_SPRING_AUTO_FRACTION * ts;
+            assert!(want < DT_AUTO_FRACTION * e.contact_time);
+            assert!((e.dt - want).abs() < 1e-12 * e.dt, "{} vs {want}", e.dt);
+            // a dt that resolves the collision but not the spring is refused
+            let mut c = config(NormalKind::Linear, [true; 3], [0.02; 3]);
+            c.contact.tangential_stiffness = Some(kt);
+            c.dt = Some(0.3 * ts);
+            let mut e2 = Engine::new(c).unwrap();
+            e2.add_particles(np.clone()).unwrap();
+            assert!(0.3 * ts < 0.1 * e.contact_time);
+            let err = e2.prepare().unwrap_err().to_string();
+            assert!(err.contains("spring half period"), "{err}");
+        } else {
+            assert!(DT_SPRING_AUTO_FRACTION * ts > DT_AUTO_FRACTION * e.contact_time);
+            assert!((e.dt - DT_AUTO_FRACTION * e.contact_time).abs() < 1e-12 * e.dt);
+        }
+        dts.push((e.dt, e.contact_time));
+    }
+    // same normal law: same contact time either way
+    assert_eq!(dts[0].1, dts[1].1);
+}
