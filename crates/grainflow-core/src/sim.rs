@@ -1063,24 +1063,35 @@ impl Engine {
             .map(
                 |(c, ((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr))| {
                     let o = c * CHUNK;
+                    let len = fo.len();
+                    // chunk-local views of exact length: the compiler can then drop the
+                    // bounds checks of the loop below
+                    let (pc, to) = (&mut pc[..len], &mut to[..len]);
+                    let (vc, wc) = (&mut vc[..len], &mut wc[..len]);
+                    let (radius, mass) = (&radius[o..o + len], &mass[o..o + len]);
+                    let (inertia, material) = (&inertia[o..o + len], &material[o..o + len]);
+                    let inv_mass = &inv_mass[o..o + len];
+                    let inv_inertia = &inv_inertia[o..o + len];
+                    let rev_start = &nl.rev_start[o..o + len + 1];
+                    let refp = if have_ref { &refp[o..o + len] } else { &refp[..0] };
                     let mut bad = usize::MAX;
                     let mut m2: f64 = 0.0;
-                    for k in 0..fo.len() {
+                    for k in 0..len {
                         let i = o + k;
                         let (vi, wi) = (vc[k], wc[k]);
                         // the pair pass left the sums over i's own row in force/torque
                         let (mut f, mut cs) = (fo[k], to[k]);
-                        let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
+                        let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
                         // pair forces are stored in reverse-index order: a sequential read
                         for pd in &nl.pairs[rev] {
                             f = sub(f, pd.force);
                             cs = add(cs, pd.cross);
                         }
-                        let ri = radius[i];
+                        let ri = radius[k];
                         let mut t = scale(cs, -ri);
                         if with_couples {
                             t = add(t, row_couple[i]);
-                            let rev = nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize;
+                            let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
                             for &q in &nl.rev_pair[rev] {
                                 t = sub(t, nl.couples[q as usize]);
                             }
@@ -1096,7 +1107,7 @@ impl Engine {
                                 let mut fw = [0.0; 3];
                                 let mut flag = 0.0;
                                 if reach > 0.0 && -delta < reach {
-                                    let law = law_at(material[i]);
+                                    let law = law_at(material[k]);
                                     let (fa, holds) =
                                         contact::apart(law, delta, ri, whc[slot][3] > 0.0);
                                     fw = scale(nrm, -fa);
@@ -1121,14 +1132,14 @@ impl Engine {
                                 continue;
                             }
                             let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
-                            let law = law_at(material[i]);
+                            let law = law_at(material[k]);
                             let mut h = whc[slot];
                             let mut cf = contact::evaluate(
                                 law,
                                 delta,
                                 nrm,
                                 vrel,
-                                mass[i],
+                                mass[k],
                                 ri,
                                 &mut h,
                                 dt,
@@ -1176,16 +1187,16 @@ impl Engine {
                             }
                         }
                         // body forces
-                        let m = mass[i];
+                        let m = mass[k];
                         f = add(f, scale(g, m));
                         if gb > 0.0 {
                             f = sub(f, scale(vi, gb * m));
-                            t = sub(t, scale(wi, gb * inertia[i]));
+                            t = sub(t, scale(wi, gb * inertia[k]));
                         }
                         fo[k] = f;
                         to[k] = t;
                         if let Some((half, open)) = kick {
-                            let (im, ii) = (inv_mass[i], inv_inertia[i]);
+                            let (im, ii) = (inv_mass[k], inv_inertia[k]);
                             for a in 0..3 {
                                 vc[k][a] += half * f[a] * im;
                                 wc[k][a] += half * t[a] * ii;
@@ -1203,7 +1214,7 @@ impl Engine {
                                     &mut pc[k], &mut vc[k], &mut wc[k], f, t, im, ii, half, dt_full,
                                 );
                                 if have_ref {
-                                    m2 = m2.max(norm2(sub(pc[k], refp[i])));
+                                    m2 = m2.max(norm2(sub(pc[k], refp[k])));
                                 }
                             }
                         }
