@@ -272,14 +272,21 @@ impl NeighborList {
                     let (s, e) = (cell_start[cell] as usize, cell_start[cell + 1] as usize);
                     for jj in s.max(i + 1)..e {
                         let d = domain.delta(xi, pos[jj]);
-                        let rc = rad[i] + rad[jj] + skin;
-                        if norm2(d) < rc * rc {
-                            row.push(jj as u32);
+                        let rs = rad[i] + rad[jj];
+                        let rc = rs + skin;
+                        let d2 = norm2(d);
+                        if d2 < rc * rc {
+                            // touching pairs first (key bit 31), each group by slot
+                            let apart = if d2 < rs * rs { 0 } else { 1u64 << 32 };
+                            row.push(apart | jj as u64);
                         }
                     }
                 }
+                // pairs that touch now come first in the row: the pair pass then meets a
+                // run of contacts and a run of misses (its branch is predictable) instead
+                // of a random mix
                 row.sort_unstable();
-                row
+                row.into_iter().map(|k| k as u32).collect::<Vec<u32>>()
             })
             .collect();
         let mut row_start = Vec::with_capacity(n + 1);
@@ -322,9 +329,10 @@ impl NeighborList {
                     return None;
                 }
                 let (s, e) = (old_start[lo_] as usize, old_start[lo_ + 1] as usize);
+                // rows are short and not sorted by slot (touching pairs come first)
                 old_j[s..e]
-                    .binary_search(&(hi_ as u32))
-                    .ok()
+                    .iter()
+                    .position(|&j| j == hi_ as u32)
                     .map(|q| (s + q, flip))
             };
             hist.par_iter_mut().enumerate().for_each(|(k, pd)| {

@@ -1073,7 +1073,11 @@ impl Engine {
                     let inv_mass = &inv_mass[o..o + len];
                     let inv_inertia = &inv_inertia[o..o + len];
                     let rev_start = &nl.rev_start[o..o + len + 1];
-                    let refp = if have_ref { &refp[o..o + len] } else { &refp[..0] };
+                    let refp = if have_ref {
+                        &refp[o..o + len]
+                    } else {
+                        &refp[..0]
+                    };
                     let mut bad = usize::MAX;
                     let mut m2: f64 = 0.0;
                     for k in 0..len {
