@@ -69,7 +69,8 @@ pub struct NeighborList {
     pub shifts: Vec<V3>,
     /// Reverse index starts, length N + 1: pairs where the particle is the j.
     pub rev_start: Vec<u32>,
-    /// Pair indices of the reverse index.
+    /// Pair indices of the reverse index; kept only with rolling/twisting couples
+    /// (empty otherwise: `rev_pos` is all the pair pass needs).
     pub rev_pair: Vec<u32>,
     /// Positions at the last build.
     pub ref_pos: Vec<V3>,
@@ -371,13 +372,19 @@ impl NeighborList {
             rev_count[i + 1] += rev_count[i];
         }
         let rev_start = rev_count.clone();
-        let mut rev_pair = vec![0u32; total as usize];
+        // rev_pos for every law; rev_pair (its inverse) only where the gather needs it,
+        // for the per-pair couples
+        let mut rev_pos = vec![0u32; total as usize];
+        let mut rev_pair = vec![0u32; if self.with_couples { total as usize } else { 0 }];
         {
             let mut fill = rev_count;
             for i in 0..n {
                 for k in row_start[i]..row_start[i + 1] {
                     let j = jv[k as usize] as usize;
-                    rev_pair[fill[j] as usize] = k;
+                    rev_pos[k as usize] = fill[j];
+                    if self.with_couples {
+                        rev_pair[fill[j] as usize] = k;
+                    }
                     fill[j] += 1;
                 }
             }
@@ -431,10 +438,6 @@ impl NeighborList {
             .collect();
         self.row_start = row_start;
         self.j = jv;
-        let mut rev_pos = vec![0u32; total as usize];
-        for (q, &k) in rev_pair.iter().enumerate() {
-            rev_pos[k as usize] = q as u32;
-        }
         self.rev_pos = rev_pos;
         // pairs that carried a history over must be cleared when they turn out apart:
         // mark every pair as touched once, the first evaluation sets the true flags
