@@ -333,6 +333,18 @@ def test_van_der_waals_force_hamaker():
         assert sim.array("force")[0, 0] == pytest.approx(expected, rel=1e-9, abs=1e-30)
 
 
+def test_stress_counts_the_pull_of_pairs_apart_but_within_reach():
+    """A van der Waals pair at a gap is no contact, but its pull is in the virial
+    stress: p = -|x_i - x_j| F / (3 V) (tension), with no kinetic part (frozen, at rest)."""
+    a, gap = 1e-19, 1e-7
+    sim = frozen_pair(gap, hamaker_constant=a, vdw_cutoff=1e-6)
+    sim.run_steps(1)
+    o = sim.observables()
+    f = a * 0.5e-3 / (6 * gap**2)
+    assert o["contact_count"] == 0
+    assert o["pressure"] == pytest.approx(-(2e-3 + gap) * f / (3 * 0.02**3), rel=1e-9)
+
+
 def test_jkr_pull_off_force_and_separation_overlap():
     """JKR (Johnson, Kendall & Roberts 1971), w = 2 gamma: pulled away slowly under
     displacement control, the force passes its minimum -(3/2) pi w R* and the neck

@@ -25,7 +25,9 @@ pub struct Observables {
     pub wall_contact_count: u64,
     /// C = 2 M / N.
     pub coordination_number: f64,
-    /// Stress tensor, contact plus kinetic, compressive positive (Pa).
+    /// Stress tensor, compressive positive (Pa): kinetic part plus the virial sum of
+    /// l (x) f over contacts and over pairs apart but still pulled (bridges, van der
+    /// Waals) and wall contacts.
     pub stress: [[f64; 3]; 3],
     /// tr(stress) / d (Pa).
     pub pressure: f64,
@@ -99,6 +101,16 @@ impl Engine {
                 let r = norm(l);
                 let delta = p.radius[i] + p.radius[j] - r;
                 if delta <= 0.0 {
+                    // apart: a capillary bridge or van der Waals still pulls (its stored
+                    // force), which counts in the stress, not as a contact
+                    let f = nl.pairs[nl.rev_pos[k] as usize].force;
+                    if f != [0.0; 3] {
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                s[a][b] += l[a] * f[b];
+                            }
+                        }
+                    }
                     continue;
                 }
                 cc += 1;
@@ -114,8 +126,19 @@ impl Engine {
             }
             let nw = self.walls.len();
             for (w, wall) in self.walls.iter().enumerate() {
-                let delta = p.radius[i] - wall.distance(p.pos[i]);
+                let dist = wall.distance(p.pos[i]);
+                let delta = p.radius[i] - dist;
                 if delta <= 0.0 {
+                    // apart but pulled (bridge, van der Waals): branch to the wall point
+                    let f = self.wall_force[i * nw + w];
+                    if f != [0.0; 3] {
+                        let l = scale(wall.normal, dist);
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                s[a][b] += l[a] * f[b];
+                            }
+                        }
+                    }
                     continue;
                 }
                 wc += 1;
