@@ -171,6 +171,27 @@ def test_restart_continues_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(oa[k], ob[k], err_msg=k)
 
 
+def test_restart_continues_the_random_placement(tmp_path):
+    """Particles placed at random after a restart continue the generator's sequence
+    (its state is in the checkpoint), as if the run had not stopped."""
+
+    def bed() -> Simulation:
+        sim = Simulation(3, (0, 0, 0), (0.01, 0.01, 0.01), (True, True, True), seed=7)
+        sim.add_material("m", 2500.0, 1e7, 0.3)
+        sim.set_contact("hertz", restitution=0.5)
+        sim.add_random(20, (2e-4, 3e-4))
+        return sim
+
+    ref = bed()
+    ref.run_steps(5)
+    ref.save_checkpoint(tmp_path / "c.h5")
+    ref.add_random(20, (2e-4, 3e-4))
+    back, _ = Simulation.load_checkpoint(tmp_path / "c.h5")
+    back.add_random(20, (2e-4, 3e-4))
+    np.testing.assert_array_equal(ref.positions, back.positions)
+    np.testing.assert_array_equal(ref.array("radius"), back.array("radius"))
+
+
 @pytest.mark.parametrize(("angle", "mu"), [(20.0, 0.5), (35.0, 0.5), (35.0, 0.1)])
 def test_sphere_on_incline_rolls_or_slides(angle: float, mu: float):
     """A sphere on an incline rolls without slip at a = (5/7) g sin(theta) when

@@ -796,7 +796,14 @@ class Simulation:
         return bytes(self.engine.checkpoint())
 
     def _meta(self) -> dict[str, Any]:
-        return {"config": self.engine_config(), "seed": self.seed, "scenario": self.scenario}
+        return {
+            "config": self.engine_config(),
+            "seed": self.seed,
+            "scenario": self.scenario,
+            # where the placement generator stands: particles placed after a restart
+            # continue its sequence instead of repeating it from the seed
+            "rng_state": self.rng.bit_generator.state,
+        }
 
     def save_checkpoint(self, path: str | Path, extra: dict[str, Any] | None = None) -> None:
         """Write a checkpoint (HDF5: the engine state plus the set-up and ``extra``)."""
@@ -842,6 +849,8 @@ class Simulation:
         sim.contact = c["contact"]
         sim.scenario = meta.get("scenario", {})
         sim.scenario_text = text
+        if "rng_state" in meta:
+            sim.rng.bit_generator.state = meta["rng_state"]
         sim._engine = _core.Engine.from_checkpoint(data, sim._threads)
         return sim, extra
 
