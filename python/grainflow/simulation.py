@@ -685,6 +685,7 @@ class Simulation:
             if target >= total or total - target < 0.5 * interval:
                 return total
             return max(target, done + 1)
+
         bar = None
         if progress:
             from tqdm import tqdm
