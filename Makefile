@@ -30,10 +30,18 @@ test-python: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/run_bench.py
 
-lint: $(STAMP)
+LINT_TOOLS := $(VENV)/.lint-tools
+
+$(LINT_TOOLS): $(STAMP)
+	$(PY) -m pip install --quiet "ruff>=0.4" "mypy>=1.8"
+	touch $(LINT_TOOLS)
+
+lint: $(LINT_TOOLS)
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check python tests bench
+	$(VENV)/bin/ruff format --check python tests bench
+	$(VENV)/bin/mypy
 
 clean:
 	rm -rf $(VENV) target out

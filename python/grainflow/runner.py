@@ -171,7 +171,7 @@ def execute(
     extra = {"out": str(out), "duration": duration, "output": asdict(output), "stop": asdict(stop)}
     start_step = sim.step
     t0 = _time.perf_counter()
-    state = {"stopped": False, "obs": None}
+    state: dict[str, Any] = {"stopped": False, "obs": None}
     try:
         if not append:
             state["obs"] = writers.write()

@@ -115,11 +115,8 @@ class _Table:
             out.append(False if kind is bool else 0.0)
         return out
 
-    def table(self, k: str, default: Any = _MISSING) -> _Table | None:
-        v = self.raw(k, default)
-        if v is None:
-            return None
-        return _Table(v, self.key(k))
+    def table(self, k: str, default: Any = _MISSING) -> _Table:
+        return _Table(self.raw(k, default), self.key(k))
 
     def tables(self, k: str) -> list[_Table]:
         v = self.raw(k, [])
@@ -241,12 +238,12 @@ def parse_scenario(
             raise ScenarioError(m.key("name"), name, "duplicate material name")
         names.append(name)
         density = m.number("density", positive=True)
-        e = m.number("youngs_modulus", positive=True)
+        young = m.number("youngs_modulus", positive=True)
         nu = m.number("poisson_ratio", 0.3)
         if not -1.0 < nu < 0.5:
             raise ScenarioError(m.key("poisson_ratio"), nu, "must lie in (-1, 0.5)")
         m.finish()
-        sim.add_material(name, density, e, nu)
+        sim.add_material(name, density, young, nu)
     if not names:
         raise ScenarioError("materials", [], "at least one [[materials]] table is needed")
 
@@ -277,14 +274,14 @@ def parse_scenario(
         mats = p.raw("materials")
         if not (isinstance(mats, list) and len(mats) == 2 and all(x in names for x in mats)):
             raise ScenarioError(p.key("materials"), mats, "must name two defined materials")
-        e = p.number("restitution", None)
-        if e is not None and not 0 < e <= 1:
-            raise ScenarioError(p.key("restitution"), e, "must be in (0, 1]")
+        e_pair = p.number("restitution", None)
+        if e_pair is not None and not 0 < e_pair <= 1:
+            raise ScenarioError(p.key("restitution"), e_pair, "must be in (0, 1]")
         pairs.append(
             {
                 "materials": mats,
                 "friction": p.number("friction", None, nonneg=True),
-                "restitution": e,
+                "restitution": e_pair,
             }
         )
         p.finish()

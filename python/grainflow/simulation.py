@@ -135,7 +135,7 @@ class Simulation:
             "friction": 0.0,
             "restitution": None,
         }
-        self._pending: list[dict[str, np.ndarray]] = []
+        self._pending: list[dict[str, Any]] = []
         self._engine: Any = None
         self.scenario_text = ""
         self.scenario: dict[str, Any] = {}
@@ -190,7 +190,7 @@ class Simulation:
             pos, r = self._pending_positions()
             vol = np.pi * r**2 if self.dimension == 2 else 4.0 / 3.0 * np.pi * r**3
             m = self.materials[0]["density"] * float(vol.mean())
-        return 2.0 * water_content * m / (liquid_density * bridges_per_particle)
+        return float(2.0 * water_content * m / (liquid_density * bridges_per_particle))
 
     def add_material(
         self, name: str, density: float, youngs_modulus: float, poisson_ratio: float
@@ -348,7 +348,7 @@ class Simulation:
         *,
         material: str | None = None,
         frozen: bool | Sequence[bool] = False,
-        ids: Sequence[int] | None = None,
+        ids: Sequence[int] | np.ndarray | None = None,
         key: str = "particles",
     ) -> None:
         """Add particles from arrays: radius (N,) or scalar, position (N, d),

@@ -331,7 +331,7 @@ def measure_impact(
     vn0 = _approach_speed(body, target)
     wall = isinstance(target, Plane)
     r1 = body.radius
-    r2 = 0.0 if wall else target.radius
+    r2 = target.radius if isinstance(target, Sphere) else 0.0
     size = 10.0 * (r1 + max(r2, r1))
     sim = Simulation(3, (-size,) * 3, (size,) * 3, dt=dt, threads=1)
     mats = [body.material] + ([] if target.material == body.material else [target.material])
@@ -346,6 +346,7 @@ def measure_impact(
         sim.add_wall([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], target.material.name)
         sim.add_particles(r1, [[0.0, 0.0, r1 + gap]], [v1], [w1], material=body.material.name)
     else:
+        assert isinstance(target, Sphere)
         v2 = np.asarray(target.velocity, float)
         w2 = np.asarray(target.angular_velocity, float)
         sim.add_particles(r1, [[0.0, 0.0, r1 + r2 + gap]], [v1], [w1], material=body.material.name)
@@ -509,6 +510,7 @@ def sliding_solution(
         v2 = w2 = np.zeros(3)
         r2, m2, i2 = 0.0, math.inf, math.inf
     else:
+        assert isinstance(target, Sphere)
         v2 = np.asarray(target.velocity, float)
         w2 = np.asarray(target.angular_velocity, float)
         r2, m2, i2 = target.radius, target.mass, target.inertia
@@ -1008,7 +1010,7 @@ def _co3(ctx: _Ctx) -> list[Row]:
     """Normal impact on a rigid plane (R = 2.5 mm, 3.9 m/s) with restitution 0..1."""
     rows = _Rows("co3_restitution")
     es_set = ctx.pick((0.05, 0.2, 0.4, 0.6, 0.8, 1.0), (0.05, 0.5, 1.0))
-    series = []
+    series: list[dict[str, Any]] = []
     for mat in (ALUMINA, CAST_IRON):
         got = []
         for e in es_set:
@@ -1322,7 +1324,7 @@ def _spin_figure(
     if ctx.plots is None:
         return
     beta_noslip = noslip()
-    series = []
+    series: list[dict[str, Any]] = []
     for lab, (xs, betas) in curves.items():
         keep = [i for i, x in enumerate(xs) if x <= 30]
         series.append(
@@ -1447,7 +1449,7 @@ def _co8(ctx: _Ctx) -> list[Row]:
                 rows,
                 case,
                 lambda s: Sphere(AL_ALLOY, r, (0, 0, -vn), (0, -s / r, 0)),
-                lambda s, m=mat2: Sphere(m, 0.5),
+                functools.partial(lambda s, m: Sphere(m, 0.5), m=mat2),
                 mu,
                 e,
                 vn,
@@ -1705,7 +1707,7 @@ def _law_hertz(ctx: _Ctx) -> list[Row]:
     b, t = _pair()
     imp = measure_impact(_hertz(), b, t, steps_per_contact=ctx.spc())
     rows.close("e = 1: kinetic energy after/before", 1.0, imp.energy_ratio, 1e-4)
-    series = []
+    series: list[dict[str, Any]] = []
     for e in ctx.pick((0.3, 0.7), (0.7,)):
         for v in (0.05, 0.5):
             b, t = _pair(v)
@@ -1799,7 +1801,7 @@ def _law_linear_history(ctx: _Ctx) -> list[Row]:
     # sticking limit, elastic: the contact point oscillates with w_t = sqrt(k_t / m_t),
     # m_t = 2/7 m, during t_c = pi sqrt(m/k): slip'/slip = cos(w_t t_c)
     v, r = 0.5, 2.5e-3
-    series = []
+    series: list[dict[str, Any]] = []
     for kt, label, given in (
         (2.0 / 7.0 * _K, "k_t = 2/7 k (default)", False),
         (_K / 7.0, "k_t = k/7", True),
@@ -1844,7 +1846,7 @@ def _law_mindlin(ctx: _Ctx) -> list[Row]:
     mu, e_s = 0.3, 0.8
     panel = _sliding_rows(rows, ctx, _hertz(e_s, "mindlin", mu), e_s, mu)
     v, r = 0.5, 2.5e-3
-    series = []
+    series: list[dict[str, Any]] = []
     for e in (1.0, 0.5):
         b = Sphere(_LAW_GLASS, r, (0.1 * v, 0, -v))
         plane = _plane(_LAW_GLASS)
@@ -1917,7 +1919,7 @@ def _law_kuwabara_kono(ctx: _Ctx) -> list[Row]:
     rows = _Rows("law_kuwabara_kono")
     a = 1e-6  # s
     es = []
-    series = []
+    series: list[dict[str, Any]] = []
     for v in (0.05, 0.5):
         b, t = _pair(v)
         p = pair_properties(b, t)
@@ -1985,7 +1987,7 @@ def hysteretic_restitution(k1: float, k2: float, kc: float = 0.0) -> float:
 def _law_hysteretic(ctx: _Ctx) -> list[Row]:
     rows = _Rows("law_hysteretic")
     k1, k2 = _K, _K / 0.64  # e = 0.8
-    series = []
+    series: list[dict[str, Any]] = []
     for v in (0.05, 0.5):
         b, t = _pair(v)
         ms = pair_properties(b, t)["m_star"]
@@ -2202,7 +2204,7 @@ def _law_fractional(ctx: _Ctx) -> list[Row]:
     # (b) alpha in (0, 1): against this module's own L1 solution at the same dt
     v = 0.1
     b, t = _pair(v)
-    series = []
+    series: list[dict[str, Any]] = []
     cases = ctx.pick(
         ((0.5, 1e6, 4000), (0.2, 3e7, 4000), (0.5, 1e6, 100)), ((0.5, 1e6, 4000), (0.5, 1e6, 100))
     )

@@ -150,7 +150,11 @@ class H5MDWriter:
             raise ValueError(f"dimension must be 2 or 3, got {dimension}")
         lo = np.asarray(box_lo, dtype=np.float64)
         hi = np.asarray(box_hi, dtype=np.float64)
-        per = [bool(periodic)] * dimension if np.ndim(periodic) == 0 else list(periodic)
+        per = (
+            [bool(periodic)] * dimension
+            if isinstance(periodic, bool) or np.ndim(periodic) == 0
+            else [bool(x) for x in periodic]  # type: ignore[union-attr]
+        )
         if lo.shape != (dimension,) or hi.shape != (dimension,) or len(per) != dimension:
             raise ValueError(f"box_lo, box_hi and periodic need {dimension} entries each")
         if not np.all(hi > lo):

@@ -80,7 +80,8 @@ class LammpsData:
 def _open_text(path: PathLike, mode: str) -> IO[str]:
     """Open ``path`` as text, through gzip when its name ends in ``.gz``."""
     if str(path).endswith(".gz"):
-        return io.TextIOWrapper(gzip.open(path, mode.replace("t", "") + "b"), encoding="utf-8")
+        raw: IO[bytes] = gzip.open(path, mode.replace("t", "") + "b")  # type: ignore[assignment]
+        return io.TextIOWrapper(raw, encoding="utf-8")
     return open(path, mode, encoding="utf-8")
 
 
@@ -282,7 +283,7 @@ def _fmt(values: np.ndarray) -> list[str]:
 
 
 def _as(name: str, value: ArrayLike, shape: tuple[int, ...], dtype: type) -> np.ndarray:
-    arr = np.asarray(value, dtype=dtype)
+    arr: np.ndarray = np.asarray(value, dtype=dtype)
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
     return arr

@@ -24,7 +24,7 @@ __all__ = ["VTKSeriesWriter", "read_pvd", "read_vtu"]
 PathLike = str | os.PathLike[str]
 
 _VTK_VERTEX = 1
-_TO_VTK = {
+_TO_VTK: dict[np.dtype, str] = {
     np.dtype("<f8"): "Float64",
     np.dtype("<f4"): "Float32",
     np.dtype("<i8"): "Int64",
@@ -36,8 +36,8 @@ _TO_VTK = {
     np.dtype("<i2"): "Int16",
     np.dtype("<u2"): "UInt16",
 }
-_FROM_VTK = {v: k for k, v in _TO_VTK.items()}
-_HEADER = {"UInt32": np.dtype("<u4"), "UInt64": np.dtype("<u8")}
+_FROM_VTK: dict[str, np.dtype] = {v: k for k, v in _TO_VTK.items()}
+_HEADER: dict[str, np.dtype] = {"UInt32": np.dtype("<u4"), "UInt64": np.dtype("<u8")}
 
 
 def _vtk_array(values: np.ndarray) -> np.ndarray:
@@ -228,7 +228,7 @@ def read_vtu(path: PathLike) -> dict[str, Any]:
     n = int(piece.get("NumberOfPoints", "0"))
 
     def arrays(parent: ET.Element | None) -> dict[str, np.ndarray]:
-        out = {}
+        out: dict[str, np.ndarray] = {}
         for da in [] if parent is None else parent.findall("DataArray"):
             v = _decode(da, header)
             ncomp = int(da.get("NumberOfComponents", "1"))
