@@ -147,10 +147,14 @@ impl Grid {
         (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
     }
 
-    /// Unique neighbouring cells (including itself) of cell c, ascending.
-    fn neighbours(&self, c: [usize; 3], out: &mut Vec<usize>) {
-        out.clear();
-        let mut r: [Vec<usize>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    /// The unique neighbouring cells (including itself) of cell c, as runs of cells
+    /// consecutive in storage, `(first, last)` inclusive, in `out`; returns how many
+    /// runs. Cells are stored x fastest, so the (up to) three cells along x of each of
+    /// the (up to) nine (y, z) rows usually make one run: 9 ranges of particles to scan
+    /// instead of 27.
+    fn neighbour_runs(&self, c: [usize; 3], out: &mut [(usize, usize); 27]) -> usize {
+        let mut r = [[0usize; 3]; 3];
+        let mut m = [0usize; 3];
         for a in 0..3 {
             let n = self.n[a] as i64;
             for d in -1i64..=1 {
@@ -161,20 +165,36 @@ impl Grid {
                     continue;
                 } else {
                     k
-                };
-                if !r[a].contains(&(k as usize)) {
-                    r[a].push(k as usize);
+                } as usize;
+                if !r[a][..m[a]].contains(&k) {
+                    r[a][m[a]] = k;
+                    m[a] += 1;
                 }
             }
         }
-        for &z in &r[2] {
-            for &y in &r[1] {
-                for &x in &r[0] {
-                    out.push(self.index([x, y, z]));
+        // x cells in ascending order, merged into runs of consecutive cells
+        let xs = &mut r[0][..m[0]];
+        xs.sort_unstable();
+        let mut runs = [(0usize, 0usize); 3];
+        let mut nr = 0;
+        for &x in xs.iter() {
+            if nr > 0 && runs[nr - 1].1 + 1 == x {
+                runs[nr - 1].1 = x;
+            } else {
+                runs[nr] = (x, x);
+                nr += 1;
+            }
+        }
+        let mut cnt = 0;
+        for &z in &r[2][..m[2]] {
+            for &y in &r[1][..m[1]] {
+                for &(x0, x1) in &runs[..nr] {
+                    out[cnt] = (self.index([x0, y, z]), self.index([x1, y, z]));
+                    cnt += 1;
                 }
             }
         }
-        out.sort_unstable();
+        cnt
     }
 }
 
@@ -262,45 +282,59 @@ impl NeighborList {
         let pos = &p.pos;
         let rad = &p.radius;
         let skin = self.skin + self.reach;
-        let rows: Vec<Vec<u32>> = (0..n)
+        // rows are built per block of particles into one flat buffer each (no
+        // allocation per particle), then joined in order
+        const BUILD_BLOCK: usize = 2048;
+        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BUILD_BLOCK))
             .into_par_iter()
-            .map_init(Vec::new, |nb, i| {
-                let xi = pos[i];
-                let c = grid.coord(xi);
-                grid.neighbours(c, nb);
-                let mut row = Vec::new();
-                for &cell in nb.iter() {
-                    let (s, e) = (cell_start[cell] as usize, cell_start[cell + 1] as usize);
-                    for jj in s.max(i + 1)..e {
-                        let d = domain.delta(xi, pos[jj]);
-                        let rs = rad[i] + rad[jj];
-                        let rc = rs + skin;
-                        let d2 = norm2(d);
-                        if d2 < rc * rc {
-                            // touching pairs first (key bit 31), each group by slot
-                            let apart = if d2 < rs * rs { 0 } else { 1u64 << 32 };
-                            row.push(apart | jj as u64);
+            .map(|b| {
+                let (first, last) = (b * BUILD_BLOCK, ((b + 1) * BUILD_BLOCK).min(n));
+                let mut flat = Vec::with_capacity(8 * (last - first));
+                let mut lens = Vec::with_capacity(last - first);
+                let mut nb = [(0usize, 0usize); 27];
+                let mut row: Vec<u64> = Vec::with_capacity(64);
+                for i in first..last {
+                    let xi = pos[i];
+                    let runs = grid.neighbour_runs(grid.coord(xi), &mut nb);
+                    row.clear();
+                    for &(c0, c1) in &nb[..runs] {
+                        let (s, e) = (cell_start[c0] as usize, cell_start[c1 + 1] as usize);
+                        for jj in s.max(i + 1)..e {
+                            let d = domain.delta(xi, pos[jj]);
+                            let rs = rad[i] + rad[jj];
+                            let rc = rs + skin;
+                            let d2 = norm2(d);
+                            if d2 < rc * rc {
+                                // touching pairs first (key bit 32), each group by slot
+                                let apart = if d2 < rs * rs { 0 } else { 1u64 << 32 };
+                                row.push(apart | jj as u64);
+                            }
                         }
                     }
+                    // pairs that touch now come first in the row: the pair pass then
+                    // meets a run of contacts and a run of misses (its branch is
+                    // predictable) instead of a random mix
+                    row.sort_unstable();
+                    flat.extend(row.iter().map(|&k| k as u32));
+                    lens.push(row.len() as u32);
                 }
-                // pairs that touch now come first in the row: the pair pass then meets a
-                // run of contacts and a run of misses (its branch is predictable) instead
-                // of a random mix
-                row.sort_unstable();
-                row.into_iter().map(|k| k as u32).collect::<Vec<u32>>()
+                (flat, lens)
             })
             .collect();
         let mut row_start = Vec::with_capacity(n + 1);
         row_start.push(0u32);
         let mut total = 0u32;
-        for r in &rows {
-            total += r.len() as u32;
-            row_start.push(total);
+        for (_, lens) in &blocks {
+            for &l in lens {
+                total += l;
+                row_start.push(total);
+            }
         }
         let mut jv = Vec::with_capacity(total as usize);
-        for r in &rows {
-            jv.extend_from_slice(r);
+        for (flat, _) in &blocks {
+            jv.extend_from_slice(flat);
         }
+        drop(blocks);
         // carry the history over
         let old_start = std::mem::take(&mut self.row_start);
         let old_j = std::mem::take(&mut self.j);
@@ -317,8 +351,14 @@ impl NeighborList {
             let jv_ref = &jv;
             let permr = &perm;
             // where pair k sat in the old list, and whether i and j swapped
+            // the row of every pair (a binary search per pair costs more)
+            let mut pair_row = vec![0u32; total as usize];
+            for i in 0..n {
+                pair_row[rs[i] as usize..rs[i + 1] as usize].fill(i as u32);
+            }
+            let pair_row = &pair_row;
             let locate = |k: usize| -> Option<(usize, bool)> {
-                let a = rs.partition_point(|&s| s as usize <= k) - 1;
+                let a = pair_row[k] as usize;
                 let b = jv_ref[k] as usize;
                 let (oa, ob) = (permr[a], permr[b]);
                 let (lo_, hi_, flip) = if oa < ob {
@@ -455,5 +495,64 @@ impl NeighborList {
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();
         self.builds += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The neighbouring cells along one axis, brute force: c - 1, c, c + 1, wrapped
+    /// (periodic) or clipped (open), each once.
+    fn axis_cells(g: &Grid, c: usize, a: usize) -> Vec<usize> {
+        let n = g.n[a] as i64;
+        let mut v: Vec<usize> = (-1i64..=1)
+            .map(|o| c as i64 + o)
+            .filter_map(|k| {
+                if g.periodic[a] {
+                    Some(k.rem_euclid(n) as usize)
+                } else {
+                    (0..n).contains(&k).then_some(k as usize)
+                }
+            })
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// The runs cover exactly the 3 x 3 x 3 neighbourhood (wrapped or clipped), each
+    /// cell once, for grids of 1 to 5 cells per axis, periodic or not.
+    #[test]
+    fn neighbour_runs_cover_the_neighbourhood_once() {
+        for nx in 1..=5usize {
+            for ny in [1usize, 2, 4] {
+                for periodic in [[true, false, true], [false, true, false]] {
+                    let g = Grid {
+                        n: [nx, ny, 3],
+                        lo: [0.0; 3],
+                        inv: [1.0; 3],
+                        periodic,
+                    };
+                    for c in (0..nx * ny * 3).map(|k| [k % nx, (k / nx) % ny, k / (nx * ny)]) {
+                        let mut out = [(0, 0); 27];
+                        let k = g.neighbour_runs(c, &mut out);
+                        let mut got: Vec<usize> =
+                            out[..k].iter().flat_map(|&(a, b)| a..=b).collect();
+                        got.sort_unstable();
+                        let mut want = Vec::new();
+                        for z in axis_cells(&g, c[2], 2) {
+                            for y in axis_cells(&g, c[1], 1) {
+                                for x in axis_cells(&g, c[0], 0) {
+                                    want.push(g.index([x, y, z]));
+                                }
+                            }
+                        }
+                        want.sort_unstable();
+                        assert_eq!(got, want, "grid {:?} cell {c:?}", g.n);
+                    }
+                }
+            }
+        }
     }
 }
