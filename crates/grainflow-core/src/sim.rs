@@ -102,6 +102,10 @@ pub struct Engine {
     /// Scratch stand-ins for unused wall/couple arrays in the gather pass.
     #[serde(skip)]
     scratch: (Vec<Hist>, Vec<V3>, Vec<Hist>, Vec<Vec<f64>>),
+    /// Per gather chunk and wall: minus the sum of the wall forces on the chunk's
+    /// particles, added up in chunk order into the wall's force (scratch).
+    #[serde(skip)]
+    wall_partial: Vec<V3>,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -263,6 +267,7 @@ impl Engine {
             timers: [0.0; 6],
             row_couple: Vec::new(),
             scratch: Default::default(),
+            wall_partial: Vec::new(),
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -1048,6 +1053,9 @@ impl Engine {
             &mut sh.3[..]
         };
         let (frac_b, frac_scale) = (&self.frac_b[..], self.frac_scale);
+        self.wall_partial
+            .resize(n.div_ceil(CHUNK) * wstride, [0.0; 3]);
+        let wpart = &mut self.wall_partial;
         let (bad, disp2) = p
             .force
             .par_chunks_mut(CHUNK)
@@ -1059,9 +1067,11 @@ impl Engine {
             .zip(p.omega.par_chunks_mut(CHUNK))
             .zip(wrh.par_chunks_mut(CHUNK * wstride))
             .zip(wfrac.par_chunks_mut(CHUNK * wstride))
+            .zip(wpart.par_chunks_mut(wstride))
             .enumerate()
             .map(
-                |(c, ((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr))| {
+                |(c, (((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr), wp))| {
+                    wp.fill([0.0; 3]);
                     let o = c * CHUNK;
                     let len = fo.len();
                     // chunk-local views of exact length: the compiler can then drop the
@@ -1130,6 +1140,7 @@ impl Engine {
                                     wfc[slot] = fw;
                                 }
                                 f = add(f, fw);
+                                wp[w] = sub(wp[w], fw);
                                 if with_couples {
                                     wrc[slot] = [0.0; 4];
                                 }
@@ -1178,6 +1189,7 @@ impl Engine {
                             let fw = add(scale(nrm, cf.fn_mag), cf.ft);
                             wfc[slot] = fw;
                             f = add(f, fw);
+                            wp[w] = sub(wp[w], fw);
                             t = sub(t, scale(cross(nrm, cf.ft), ri));
                             if with_couples {
                                 let mut hr = wrc[slot];
@@ -1227,11 +1239,12 @@ impl Engine {
                 },
             )
             .reduce(|| (usize::MAX, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
-        // force on each wall: fixed-order sum
+        // force on each wall: the chunks' partial sums in chunk order (the chunking is
+        // fixed, so the sum does not depend on the thread count)
         for (w, wall) in self.walls.iter_mut().enumerate() {
             let mut s = [0.0; 3];
-            for i in 0..n {
-                s = sub(s, self.wall_force[i * nw + w]);
+            for part in self.wall_partial.chunks(wstride) {
+                s = add(s, part[w]);
             }
             wall.force = s;
         }
