@@ -5,8 +5,10 @@ Workload: a dense bed (simple cubic stack at 0.99 d spacing, every neighbour tou
 on a floor, periodic in x and y, gravity, the contact law of bench/settled80k.toml
 (LAMMPS gran/hertz/history numbers). Writes bench/scaling.png and prints a table.
 
-Small beds repeat each measurement (best of up to 5, see ``--work``); the step count is
-the same for every size, so that every bed is still the dense stack when timed.
+Small beds repeat each measurement, best of up to 20 (see ``--work`` and
+``--max-repeat``). A 1e3 bed runs 100 steps in about 10 ms, and this machine's noise
+swings that by 50 %. The step count is the same for every size, so that every bed is
+still the dense stack when timed.
 With ``--peers`` (the default when ``lmp`` or ``liggghts`` is on PATH) each bed is also
 written as a LAMMPS data file and run by the peers' shipped benchmark inputs
 (``lammps_hertz_history.in``, ``liggghts_hertz_history.in`` from ../shared/bench, through
@@ -102,9 +104,11 @@ def main() -> None:
         "--work",
         type=float,
         default=2e7,
-        help="small beds repeat the measurement (best of up to 5) to reach this many "
-        "particle-steps; the step count stays the same, so that the bed stays dense",
+        help="small beds repeat the measurement (best of up to --max-repeat) to reach "
+        "this many particle-steps; the step count stays the same, so that the bed stays "
+        "dense",
     )
+    ap.add_argument("--max-repeat", type=int, default=20)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--png", default=str(HERE / "scaling.png"))
     have_peer = any(peers.find_executable(peers.PEERS[k].executable) for k in PEER_KEYS)
@@ -113,7 +117,7 @@ def main() -> None:
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
         steps = args.steps
-        repeat = int(min(5, max(1, args.work // (n * steps))))
+        repeat = int(min(args.max_repeat, max(1, args.work // (n * steps))))
         peer_ps: dict[str, float] = {}
         if args.peers:
             with tempfile.TemporaryDirectory() as tmp:
