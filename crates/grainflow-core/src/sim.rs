@@ -896,46 +896,32 @@ impl Engine {
             let jv = &nl.j;
             let pairs_ptr = SyncPtr(nl.pairs.as_mut_ptr());
             let rev_pos = &nl.rev_pos[..];
-            let touched = split_by_rows(&mut nl.touched, row_start, n);
-            let hists = split_by_rows(&mut nl.hist, row_start, n);
-            // rolling/twisting and fractional arrays: the same chunking, when in use
+            // each chunk of CHUNK rows gets its own slices of the per-pair arrays (its
+            // pairs are a contiguous range, as rows are) and of the per-row sums; built
+            // inside the task from raw pointers, so the pass allocates nothing
             let with_couples = nl.with_couples;
             self.row_couple
                 .resize(if with_couples { n } else { 0 }, [0.0; 3]);
-            let cslices: Vec<Couples<'_>> = if with_couples {
-                split_by_rows(&mut nl.roll_hist, row_start, n)
-                    .into_iter()
-                    .zip(split_by_rows(&mut nl.couples, row_start, n))
-                    .zip(self.row_couple.chunks_mut(CHUNK))
-                    .map(|((r, c), rc)| Some((r, c, rc)))
-                    .collect()
-            } else {
-                (0..touched.len()).map(|_| None).collect()
+            let parts = ChunkParts {
+                touched: Shared(nl.touched.as_mut_ptr()),
+                hist: Shared(nl.hist.as_mut_ptr()),
+                roll_hist: Shared(nl.roll_hist.as_mut_ptr()),
+                couples: Shared(nl.couples.as_mut_ptr()),
+                row_couple: Shared(self.row_couple.as_mut_ptr()),
+                frac: Shared(nl.frac_hist.as_mut_ptr()),
+                force: Shared(p.force.as_mut_ptr()),
+                torque: Shared(p.torque.as_mut_ptr()),
             };
-            let fslices: Vec<Option<&mut [Vec<f64>]>> = if nl.with_frac {
-                split_by_rows(&mut nl.frac_hist, row_start, n)
-                    .into_iter()
-                    .map(Some)
-                    .collect()
-            } else {
-                (0..touched.len()).map(|_| None).collect()
-            };
-            let slices: Vec<_> = touched
-                .into_iter()
-                .zip(hists)
-                .enumerate()
-                .map(|(c, (a, h))| (c * CHUNK, a, h))
-                .collect();
+            // the slices below must not overrun the arrays
+            let total = row_start[n] as usize;
+            assert!(nl.touched.len() == total && nl.hist.len() == total);
+            assert!(!with_couples || (nl.roll_hist.len() == total && nl.couples.len() == total));
+            assert!(!nl.with_frac || nl.frac_hist.len() == total);
+            assert!(p.force.len() == n && p.torque.len() == n);
+            let with_frac = nl.with_frac;
             let reduced = &nl.reduced;
             let shift = &nl.shift;
             let shifts = &nl.shifts;
-            let slices: Vec<_> = slices
-                .into_iter()
-                .zip(p.force.chunks_mut(CHUNK).zip(p.torque.chunks_mut(CHUNK)))
-                .zip(cslices)
-                .zip(fslices)
-                .map(|((((f, a, h), r), c), fr)| (f, a, h, r, c, fr))
-                .collect();
             let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
             let material = &p.material[..];
             let (nk, tk) = contact::kind_codes(&table[0]);
@@ -987,11 +973,34 @@ impl Engine {
                 NK_JKR => by_tk!(NK_JKR),
                 _ => by_tk!(NK_FRAC),
             };
-            slices
-                .into_par_iter()
-                .for_each(|(first, chunk, hchunk, rsum, c, fr)| {
-                    f(&ctx, first, chunk, hchunk, rsum, c, fr)
-                });
+            let parts = &parts;
+            (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let (a, b) = (row_start[first] as usize, row_start[last] as usize);
+                // SAFETY: chunk c alone owns rows first..last and their pairs a..b (rows
+                // are contiguous and in order), all within the arrays (asserted above).
+                unsafe {
+                    let cpl = with_couples.then(|| {
+                        (
+                            parts.roll_hist.range(a, b),
+                            parts.couples.range(a, b),
+                            parts.row_couple.range(first, last),
+                        )
+                    });
+                    f(
+                        &ctx,
+                        first,
+                        parts.touched.range(a, b),
+                        parts.hist.range(a, b),
+                        (
+                            parts.force.range(first, last),
+                            parts.torque.range(first, last),
+                        ),
+                        cpl,
+                        with_frac.then(|| parts.frac.range(a, b)),
+                    )
+                }
+            });
         }
     }
 
@@ -1275,20 +1284,35 @@ fn open_step(
     }
 }
 
-/// Split a per-pair array (in list order) into the pair ranges of consecutive chunks of
-/// `CHUNK` rows, so that each chunk of the pair pass owns its slice.
-fn split_by_rows<'a, T>(mut rest: &'a mut [T], row_start: &[u32], n: usize) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(n.div_ceil(CHUNK));
-    let mut first = 0usize;
-    while first < n {
-        let last = (first + CHUNK).min(n);
-        let len = (row_start[last] - row_start[first]) as usize;
-        let (a, b) = std::mem::take(&mut rest).split_at_mut(len);
-        out.push(a);
-        rest = b;
-        first = last;
+/// A raw pointer into an array whose disjoint ranges the chunks of a parallel pass own.
+struct Shared<T>(*mut T);
+
+// SAFETY: only used to hand out disjoint ranges, one per work item (see `range`).
+unsafe impl<T: Send> Send for Shared<T> {}
+// SAFETY: as above.
+unsafe impl<T: Send> Sync for Shared<T> {}
+
+impl<T> Shared<T> {
+    /// The entries `a..b`.
+    ///
+    /// # Safety
+    /// `a..b` lies within the array, and no other live slice overlaps it.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn range<'a>(&self, a: usize, b: usize) -> &'a mut [T] {
+        std::slice::from_raw_parts_mut(self.0.add(a), b - a)
     }
-    out
+}
+
+/// The arrays the pair pass splits by chunk: per pair (list order) and per row.
+struct ChunkParts {
+    touched: Shared<bool>,
+    hist: Shared<Hist>,
+    roll_hist: Shared<Hist>,
+    couples: Shared<V3>,
+    row_couple: Shared<V3>,
+    frac: Shared<Vec<f64>>,
+    force: Shared<V3>,
+    torque: Shared<V3>,
 }
 
 /// Read-only inputs of the pair pass.
