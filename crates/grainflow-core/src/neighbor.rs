@@ -84,6 +84,8 @@ struct Grid {
     lo: V3,
     inv: V3,
     periodic: [bool; 3],
+    /// Box lengths (for the image shifts of wrapped neighbour cells).
+    len: V3,
 }
 
 impl Grid {
@@ -128,6 +130,7 @@ impl Grid {
             lo,
             inv,
             periodic: domain.periodic,
+            len: domain.len,
         }
     }
 
@@ -147,49 +150,69 @@ impl Grid {
         (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
     }
 
+    /// True when every periodic axis has at least 3 cells: then each neighbour cell
+    /// is one image of one cell, and the shift of a run of cells is the minimum image
+    /// of every pair within the cutoff (see [`Grid::neighbour_runs`]).
+    fn shifts_exact(&self) -> bool {
+        (0..3).all(|a| !self.periodic[a] || self.n[a] >= 3)
+    }
+
     /// The unique neighbouring cells (including itself) of cell c, as runs of cells
-    /// consecutive in storage, `(first, last)` inclusive, in `out`; returns how many
-    /// runs. Cells are stored x fastest, so the (up to) three cells along x of each of
-    /// the (up to) nine (y, z) rows usually make one run: 9 ranges of particles to scan
-    /// instead of 27.
-    fn neighbour_runs(&self, c: [usize; 3], out: &mut [(usize, usize); 27]) -> usize {
-        let mut r = [[0usize; 3]; 3];
+    /// consecutive in storage, `(first, last, shift)` with `first..=last` cell indices,
+    /// in `out`; returns how many runs. Cells are stored x fastest, so the (up to) three
+    /// cells along x of each of the (up to) nine (y, z) rows usually make one run: 9
+    /// ranges of particles to scan instead of 27. `shift` is the image offset of the
+    /// run's cells (`±L` on an axis where the neighbour cell wrapped, else 0): with
+    /// [`Grid::shifts_exact`], `x_i - x_j - shift` is the minimum-image displacement of
+    /// every pair closer than a cell.
+    fn neighbour_runs(&self, c: [usize; 3], out: &mut [(usize, usize, V3); 27]) -> usize {
+        // per axis: the unique neighbour coordinates and the image offset of each
+        let mut r = [[(0usize, 0.0f64); 3]; 3];
         let mut m = [0usize; 3];
         for a in 0..3 {
             let n = self.n[a] as i64;
             for d in -1i64..=1 {
                 let k = c[a] as i64 + d;
-                let k = if self.periodic[a] {
-                    k.rem_euclid(n)
+                let (k, off) = if self.periodic[a] {
+                    let w = k.rem_euclid(n);
+                    let off = if k < 0 {
+                        -self.len[a]
+                    } else if k >= n {
+                        self.len[a]
+                    } else {
+                        0.0
+                    };
+                    (w as usize, off)
                 } else if k < 0 || k >= n {
                     continue;
                 } else {
-                    k
-                } as usize;
-                if !r[a][..m[a]].contains(&k) {
-                    r[a][m[a]] = k;
+                    (k as usize, 0.0)
+                };
+                if !r[a][..m[a]].iter().any(|&(q, _)| q == k) {
+                    r[a][m[a]] = (k, off);
                     m[a] += 1;
                 }
             }
         }
-        // x cells in ascending order, merged into runs of consecutive cells
+        // x cells in ascending order, merged into runs of consecutive cells with the
+        // same offset
         let xs = &mut r[0][..m[0]];
-        xs.sort_unstable();
-        let mut runs = [(0usize, 0usize); 3];
+        xs.sort_unstable_by_key(|&(k, _)| k);
+        let mut runs = [(0usize, 0usize, 0.0f64); 3];
         let mut nr = 0;
-        for &x in xs.iter() {
-            if nr > 0 && runs[nr - 1].1 + 1 == x {
+        for &(x, off) in xs.iter() {
+            if nr > 0 && runs[nr - 1].1 + 1 == x && runs[nr - 1].2 == off {
                 runs[nr - 1].1 = x;
             } else {
-                runs[nr] = (x, x);
+                runs[nr] = (x, x, off);
                 nr += 1;
             }
         }
         let mut cnt = 0;
-        for &z in &r[2][..m[2]] {
-            for &y in &r[1][..m[1]] {
-                for &(x0, x1) in &runs[..nr] {
-                    out[cnt] = (self.index([x0, y, z]), self.index([x1, y, z]));
+        for &(z, oz) in &r[2][..m[2]] {
+            for &(y, oy) in &r[1][..m[1]] {
+                for &(x0, x1, ox) in &runs[..nr] {
+                    out[cnt] = (self.index([x0, y, z]), self.index([x1, y, z]), [ox, oy, oz]);
                     cnt += 1;
                 }
             }
@@ -291,16 +314,24 @@ impl NeighborList {
                 let (first, last) = (b * BUILD_BLOCK, ((b + 1) * BUILD_BLOCK).min(n));
                 let mut flat = Vec::with_capacity(8 * (last - first));
                 let mut lens = Vec::with_capacity(last - first);
-                let mut nb = [(0usize, 0usize); 27];
+                let mut nb = [(0usize, 0usize, [0.0; 3]); 27];
+                let exact = grid.shifts_exact();
                 let mut row: Vec<u64> = Vec::with_capacity(64);
                 for i in first..last {
                     let xi = pos[i];
                     let runs = grid.neighbour_runs(grid.coord(xi), &mut nb);
                     row.clear();
-                    for &(c0, c1) in &nb[..runs] {
+                    for &(c0, c1, shift) in &nb[..runs] {
                         let (s, e) = (cell_start[c0] as usize, cell_start[c1 + 1] as usize);
                         for jj in s.max(i + 1)..e {
-                            let d = domain.delta(xi, pos[jj]);
+                            // the run's image shift, or the minimum image per pair on
+                            // an axis of fewer than 3 cells (the same numbers: x - 0 is
+                            // x, and the shift is the +-L that delta subtracts)
+                            let d = if exact {
+                                sub(sub(xi, pos[jj]), shift)
+                            } else {
+                                domain.delta(xi, pos[jj])
+                            };
                             let rs = rad[i] + rad[jj];
                             let rc = rs + skin;
                             let d2 = norm2(d);
@@ -533,12 +564,30 @@ mod tests {
                         lo: [0.0; 3],
                         inv: [1.0; 3],
                         periodic,
+                        len: [10.0, 20.0, 30.0],
                     };
                     for c in (0..nx * ny * 3).map(|k| [k % nx, (k / nx) % ny, k / (nx * ny)]) {
-                        let mut out = [(0, 0); 27];
+                        let mut out = [(0, 0, [0.0; 3]); 27];
                         let k = g.neighbour_runs(c, &mut out);
                         let mut got: Vec<usize> =
-                            out[..k].iter().flat_map(|&(a, b)| a..=b).collect();
+                            out[..k].iter().flat_map(|&(a, b, _)| a..=b).collect();
+                        if g.shifts_exact() {
+                            // each cell's shift is its image: the unwrapped neighbour
+                            // coordinate c + d lies at cell + shift / L
+                            for &(a, b, sh) in &out[..k] {
+                                for cell in a..=b {
+                                    let q = [cell % nx, (cell / nx) % ny, cell / (nx * ny)];
+                                    for ax in 0..3 {
+                                        let un = q[ax] as f64 + sh[ax] / g.len[ax] * g.n[ax] as f64;
+                                        assert!(
+                                            (un - c[ax] as f64).abs() <= 1.0,
+                                            "grid {:?} cell {c:?} run cell {q:?} shift {sh:?}",
+                                            g.n
+                                        );
+                                    }
+                                }
+                            }
+                        }
                         got.sort_unstable();
                         let mut want = Vec::new();
                         for z in axis_cells(&g, c[2], 2) {
