@@ -1825,6 +1825,15 @@ def _law_linear_history(ctx: _Ctx) -> list[Row]:
             scale=1.0,
         )
         series.append({"x": imp.time * 1e6, "y": imp.force_tangential[:, 0], "label": label})
+    _sticking_figure(ctx, rows, panel, series)
+    return rows.rows
+
+
+def _sticking_figure(
+    ctx: _Ctx, rows: _Rows, panel: dict[str, Any], series: list[dict[str, Any]]
+) -> None:
+    """The figure of a tangential-law check: its sliding panel and the tangential force
+    of the sticking impacts."""
     ctx.figure(
         rows.test,
         [
@@ -1837,7 +1846,6 @@ def _law_linear_history(ctx: _Ctx) -> list[Row]:
             },
         ],
     )
-    return rows.rows
 
 
 @law_check("tangential", "mindlin")
@@ -1859,18 +1867,7 @@ def _law_mindlin(ctx: _Ctx) -> list[Row]:
             scale=1.0,
         )
         series.append({"x": imp.time * 1e6, "y": imp.force_tangential[:, 0], "label": f"e = {e:g}"})
-    ctx.figure(
-        rows.test,
-        [
-            panel,
-            {
-                "title": "sticking (mu = 1000): tangential force",
-                "xlabel": "t (us)",
-                "ylabel": "F_t (N)",
-                "series": series,
-            },
-        ],
-    )
+    _sticking_figure(ctx, rows, panel, series)
     return rows.rows
 
 

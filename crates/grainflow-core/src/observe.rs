@@ -100,57 +100,33 @@ impl Engine {
                 let l = self.domain.delta(p.pos[i], p.pos[j]);
                 let r = norm(l);
                 let delta = p.radius[i] + p.radius[j] - r;
+                // the stored force of the last evaluation: a contact's, or the pull of a
+                // capillary bridge or van der Waals on a pair apart (zero otherwise),
+                // which counts in the stress, not as a contact
+                add_dyad(&mut s, l, nl.pairs[nl.rev_pos[k] as usize].force);
                 if delta <= 0.0 {
-                    // apart: a capillary bridge or van der Waals still pulls (its stored
-                    // force), which counts in the stress, not as a contact
-                    let f = nl.pairs[nl.rev_pos[k] as usize].force;
-                    if f != [0.0; 3] {
-                        for a in 0..3 {
-                            for b in 0..3 {
-                                s[a][b] += l[a] * f[b];
-                            }
-                        }
-                    }
                     continue;
                 }
                 cc += 1;
                 let reff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
                 let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
                 ee += contact::elastic_energy(law, delta, reff, nl.hist[k]);
-                let f = nl.pairs[nl.rev_pos[k] as usize].force;
-                for a in 0..3 {
-                    for b in 0..3 {
-                        s[a][b] += l[a] * f[b];
-                    }
-                }
             }
             let nw = self.walls.len();
             for (w, wall) in self.walls.iter().enumerate() {
                 let dist = wall.distance(p.pos[i]);
                 let delta = p.radius[i] - dist;
+                let f = self.wall_force[i * nw + w];
                 if delta <= 0.0 {
-                    // apart but pulled (bridge, van der Waals): branch to the wall point
-                    let f = self.wall_force[i * nw + w];
-                    if f != [0.0; 3] {
-                        let l = scale(wall.normal, dist);
-                        for a in 0..3 {
-                            for b in 0..3 {
-                                s[a][b] += l[a] * f[b];
-                            }
-                        }
-                    }
+                    // apart but pulled (bridge, van der Waals; zero otherwise): branch to
+                    // the wall point
+                    add_dyad(&mut s, scale(wall.normal, dist), f);
                     continue;
                 }
                 wc += 1;
                 let law = &self.table[p.material[i] as usize * self.n_mat + wall.material as usize];
                 ee += contact::elastic_energy(law, delta, p.radius[i], self.wall_hist[i * nw + w]);
-                let l = scale(wall.normal, p.radius[i]);
-                let f = self.wall_force[i * nw + w];
-                for a in 0..3 {
-                    for b in 0..3 {
-                        s[a][b] += l[a] * f[b];
-                    }
-                }
+                add_dyad(&mut s, scale(wall.normal, p.radius[i]), f);
             }
         }
         let vol = self.domain.volume(self.dimension);
@@ -236,5 +212,14 @@ impl Engine {
             }
         }
         c
+    }
+}
+
+/// `s += l (x) f`: the virial term of one contact force `f` with branch vector `l`.
+fn add_dyad(s: &mut [[f64; 3]; 3], l: V3, f: V3) {
+    for a in 0..3 {
+        for b in 0..3 {
+            s[a][b] += l[a] * f[b];
+        }
     }
 }

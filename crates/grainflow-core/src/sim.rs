@@ -634,30 +634,24 @@ impl Engine {
     /// collision is resolved by `DT_*_FRACTION` of `tc`, the springs by
     /// `DT_SPRING_*_FRACTION` of `ts`, whichever is shorter.
     fn choose_dt(&mut self, tc: f64, ts: f64) -> Result<()> {
-        let spring = DT_SPRING_MAX_FRACTION * ts < DT_MAX_FRACTION * tc;
-        let (limit, auto, what) = if spring {
-            (
-                DT_SPRING_MAX_FRACTION * ts,
-                (DT_SPRING_AUTO_FRACTION * ts).min(DT_AUTO_FRACTION * tc),
-                format!(
-                    "the tangential/rolling spring half period is t_s = {ts:.4e} s (normal \
-                     contact time {tc:.4e} s), the safe limit is t_s/{:.0}",
-                    1.0 / DT_SPRING_MAX_FRACTION
-                ),
-            )
-        } else {
-            (
-                DT_MAX_FRACTION * tc,
-                (DT_AUTO_FRACTION * tc).min(DT_SPRING_AUTO_FRACTION * ts),
-                format!(
-                    "the shortest contact time is {tc:.4e} s, the safe limit is t_c/{:.0}",
-                    1.0 / DT_MAX_FRACTION
-                ),
-            )
-        };
+        let auto = (DT_AUTO_FRACTION * tc).min(DT_SPRING_AUTO_FRACTION * ts);
+        let (limit_c, limit_s) = (DT_MAX_FRACTION * tc, DT_SPRING_MAX_FRACTION * ts);
+        let limit = limit_c.min(limit_s);
         match self.config.dt {
             Some(dt) => {
                 if limit.is_finite() && dt > limit {
+                    let what = if limit_s < limit_c {
+                        format!(
+                            "the tangential/rolling spring half period is t_s = {ts:.4e} s \
+                             (normal contact time {tc:.4e} s), the safe limit is t_s/{:.0}",
+                            1.0 / DT_SPRING_MAX_FRACTION
+                        )
+                    } else {
+                        format!(
+                            "the shortest contact time is {tc:.4e} s, the safe limit is t_c/{:.0}",
+                            1.0 / DT_MAX_FRACTION
+                        )
+                    };
                     return Err(Error::invalid(
                         "dt",
                         dt,
@@ -894,7 +888,7 @@ impl Engine {
         {
             let row_start = &nl.row_start;
             let jv = &nl.j;
-            let pairs_ptr = SyncPtr(nl.pairs.as_mut_ptr());
+            let pairs_ptr = Shared(nl.pairs.as_mut_ptr());
             let rev_pos = &nl.rev_pos[..];
             // each chunk of CHUNK rows gets its own slices of the per-pair arrays (its
             // pairs are a contiguous range, as rows are) and of the per-row sums; built
@@ -1284,10 +1278,19 @@ fn open_step(
     }
 }
 
-/// A raw pointer into an array whose disjoint ranges the chunks of a parallel pass own.
+/// A raw pointer into an array whose disjoint parts (ranges, or single slots as for the
+/// pair forces, see the safety note in [`pair_chunk`]) the work items of a parallel
+/// pass own.
 struct Shared<T>(*mut T);
 
-// SAFETY: only used to hand out disjoint ranges, one per work item (see `range`).
+impl<T> Clone for Shared<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Shared<T> {}
+
+// SAFETY: only used to hand out disjoint parts, one per work item.
 unsafe impl<T: Send> Send for Shared<T> {}
 // SAFETY: as above.
 unsafe impl<T: Send> Sync for Shared<T> {}
@@ -1334,7 +1337,7 @@ struct PairCtx<'a> {
     reduced: &'a [[f64; 2]],
     reach: f64,
     rev_pos: &'a [u32],
-    pairs_ptr: SyncPtr,
+    pairs_ptr: Shared<PairData>,
     frac_b: &'a [f64],
     frac_scale: f64,
 }
@@ -1345,15 +1348,6 @@ type RowSums<'a> = (&'a mut [V3], &'a mut [V3]);
 
 /// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
 type Couples<'a> = Option<(&'a mut [Hist], &'a mut [V3], &'a mut [V3])>;
-
-/// A raw pointer to the pair-force array shared by the pair-pass chunks (see the
-/// safety note in [`pair_chunk`]).
-#[derive(Clone, Copy)]
-struct SyncPtr(*mut PairData);
-// SAFETY: only used for disjoint writes, see pair_chunk.
-unsafe impl Send for SyncPtr {}
-// SAFETY: as above.
-unsafe impl Sync for SyncPtr {}
 
 type PairChunkFn = fn(
     &PairCtx<'_>,
