@@ -946,7 +946,15 @@ impl Engine {
                     pair_chunk::<{ $nk }, { $tk }> as PairChunkFn
                 };
             }
-            use contact::{NK_DMT, NK_FRAC, NK_HERTZ, NK_HYST, NK_JKR, NK_KK, NK_LINEAR};
+            use contact::{NK_DMT, NK_FRAC, NK_HERTZ, NK_HERTZ_ABS, NK_HYST, NK_JKR};
+            use contact::{NK_KK, NK_LINEAR};
+            // Hertz without relative damping anywhere in the table: the variant that
+            // skips that term (same numbers, a square root less per contact)
+            let nk = if nk == NK_HERTZ && table.iter().all(|l| l.cn_rel == 0.0) {
+                NK_HERTZ_ABS
+            } else {
+                nk
+            };
             use contact::{TK_KINETIC, TK_LINEAR, TK_MINDLIN, TK_NONE};
             macro_rules! by_tk {
                 ($nk:expr) => {
@@ -961,6 +969,7 @@ impl Engine {
             let f: PairChunkFn = match nk {
                 NK_LINEAR => by_tk!(NK_LINEAR),
                 NK_HERTZ => by_tk!(NK_HERTZ),
+                NK_HERTZ_ABS => by_tk!(NK_HERTZ_ABS),
                 NK_KK => by_tk!(NK_KK),
                 NK_HYST => by_tk!(NK_HYST),
                 NK_DMT => by_tk!(NK_DMT),
@@ -1216,26 +1225,31 @@ impl Engine {
                         to[k] = t;
                         if let Some((half, open)) = kick {
                             let (im, ii) = (inv_mass[k], inv_inertia[k]);
+                            // worked on in registers and stored once: a store of single
+                            // components read back as a pair stalls (no store forwarding)
+                            let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
                             for a in 0..3 {
-                                vc[k][a] += half * f[a] * im;
-                                wc[k][a] += half * t[a] * ii;
+                                v[a] += half * f[a] * im;
+                                w[a] += half * t[a] * ii;
                             }
                             // one test for nine numbers: a sum of finite numbers is finite
                             // (unless it overflows, which is as bad)
-                            let (v, w, x) = (vc[k], wc[k], pc[k]);
                             let sum = v[0] + v[1] + v[2] + w[0] + w[1] + w[2] + x[0] + x[1] + x[2];
                             if bad == usize::MAX && !sum.is_finite() {
                                 bad = i;
                             }
                             if open {
                                 // the next step's opening half kick and drift
-                                open_step(
-                                    &mut pc[k], &mut vc[k], &mut wc[k], f, t, im, ii, half, dt_full,
-                                );
+                                open_step(&mut x, &mut v, &mut w, f, t, im, ii, half, dt_full);
                                 if have_ref {
-                                    m2 = m2.max(norm2(sub(pc[k], refp[k])));
+                                    // max that skips NaN, as f64::max (a NaN is caught above)
+                                    let d2 = norm2(sub(x, refp[k]));
+                                    if d2 > m2 {
+                                        m2 = d2;
+                                    }
                                 }
                             }
+                            (vc[k], wc[k], pc[k]) = (v, w, x);
                         }
                     }
                     (bad, m2)
@@ -1499,8 +1513,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                     }
                 }
             }
+            // the tangential history rotated from dx and r2 (not from the normal): the
+            // division and square root of the rotation start without waiting for r
+            let pre = (TK == contact::TK_LINEAR || TK == contact::TK_MINDLIN)
+                .then(|| contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2));
             let mut cf = contact::evaluate_k::<NK, TK>(
-                law, delta, nrm, vrel, meff, reff, &mut h, dt, frac_d,
+                law, delta, nrm, vrel, meff, reff, &mut h, dt, frac_d, pre,
             );
             if reach > 0.0 {
                 // in contact: the bridge forms (or holds), van der Waals at s_min

@@ -181,16 +181,16 @@ pub fn evaluate(
         ($nk:expr) => {
             match law.tangential {
                 TangentialKind::None => evaluate_k::<{ $nk }, TK_NONE>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
                 TangentialKind::Kinetic => evaluate_k::<{ $nk }, TK_KINETIC>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
                 TangentialKind::LinearHistory => evaluate_k::<{ $nk }, TK_LINEAR>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
                 TangentialKind::Mindlin => evaluate_k::<{ $nk }, TK_MINDLIN>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d,
+                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
             }
         };
@@ -220,6 +220,9 @@ pub const NK_DMT: u8 = 4;
 pub const NK_JKR: u8 = 5;
 /// Compile-time code of [`NormalKind::Fractional`].
 pub const NK_FRAC: u8 = 6;
+/// Compile-time code of [`NormalKind::Hertz`] when no law of the table has the relative
+/// damping term (`cn_rel == 0`); see [`normal::hertz::force_abs`].
+pub const NK_HERTZ_ABS: u8 = 7;
 /// Compile-time code of [`TangentialKind::None`].
 pub const TK_NONE: u8 = 0;
 /// Compile-time code of [`TangentialKind::Kinetic`].
@@ -262,6 +265,7 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     hist: &mut Hist,
     dt: f64,
     frac_d: f64,
+    pre: Option<V3>,
 ) -> ContactForce {
     let vn = dot(vrel, n);
     let vt = sub(vrel, scale(n, vn));
@@ -271,6 +275,7 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     let (f_rep, f_adh) = match NK {
         NK_LINEAR => (normal::linear::force(law, delta, m_eff, vn), 0.0),
         NK_HERTZ => (normal::hertz::force(law, delta, sq, m_eff, vn), 0.0),
+        NK_HERTZ_ABS => (normal::hertz::force_abs(law, delta, sq, m_eff, vn), 0.0),
         NK_DMT => normal::dmt::force(law, delta, sq, r_eff, m_eff, vn),
         NK_KK => (normal::kuwabara_kono::force(law, delta, sq, vn), 0.0),
         NK_FRAC => (normal::fractional::force(law, delta, sq, frac_d), 0.0),
@@ -286,8 +291,8 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     let ft = match TK {
         TK_NONE => [0.0; 3],
         TK_KINETIC => tangential::kinetic::force(law, vt, fcap),
-        TK_LINEAR => tangential::linear_history::force(law, n, vt, fcap, hist, dt),
-        _ => tangential::mindlin::force(law, sq, m_eff, n, vt, fcap, hist, dt),
+        TK_LINEAR => tangential::linear_history::force(law, n, vt, fcap, hist, dt, pre),
+        _ => tangential::mindlin::force(law, sq, m_eff, n, vt, fcap, hist, dt, pre),
     };
     ContactForce { fn_mag, f_rep, ft }
 }

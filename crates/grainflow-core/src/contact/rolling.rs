@@ -37,7 +37,7 @@ pub fn couple(
             // tangent plane keeping its length, advanced by w_roll dt, capped at
             // mu_r R* F_n (no damping)
             let cap = law.mu_r * r_eff * f;
-            m = super::tangential::spring::force(law.k_r, 0.0, n, w_roll, cap, h, dt);
+            m = super::tangential::spring::force(law.k_r, 0.0, n, w_roll, cap, h, dt, None);
         }
     }
     if law.twisting == TwistingKind::Spring {

@@ -81,3 +81,13 @@ pub fn damping(law: &PairLaw, sq: f64, m_eff: f64) -> f64 {
 pub fn force(law: &PairLaw, delta: f64, sq: f64, m_eff: f64, vn: f64) -> f64 {
     (law.kn * sq * delta - damping(law, sq, m_eff) * vn).max(0.0)
 }
+
+/// [`force`] of a law without the relative damping term (`cn_rel == 0`, as the LAMMPS
+/// style `gamma_n m* sqrt(R* delta)`), the same numbers. A separate function because
+/// the compiler turns the `cn_rel != 0` test of [`damping`] into a select: the square
+/// root it guards would then be computed, on the contact's critical path, for every
+/// contact.
+#[inline(always)]
+pub fn force_abs(law: &PairLaw, delta: f64, sq: f64, m_eff: f64, vn: f64) -> f64 {
+    (law.kn * sq * delta - law.cn_abs * m_eff * sq * vn).max(0.0)
+}

@@ -4,8 +4,17 @@
 use crate::contact::PairLaw;
 use crate::vec3::*;
 
-/// Tangential force on i.
+/// Tangential force on i (`pre`: see [`super::spring::force`]).
 #[inline(always)]
-pub fn force(law: &PairLaw, n: V3, vt: V3, fcap: f64, hist: &mut Hist, dt: f64) -> V3 {
-    super::spring::force(law.kt, law.ct, n, vt, fcap, hist, dt)
+#[allow(clippy::too_many_arguments)]
+pub fn force(
+    law: &PairLaw,
+    n: V3,
+    vt: V3,
+    fcap: f64,
+    hist: &mut Hist,
+    dt: f64,
+    pre: Option<V3>,
+) -> V3 {
+    super::spring::force(law.kt, law.ct, n, vt, fcap, hist, dt, pre)
 }

@@ -5,7 +5,7 @@
 use crate::contact::PairLaw;
 use crate::vec3::*;
 
-/// Tangential force on i (`sq` = sqrt(R* delta)).
+/// Tangential force on i (`sq` = sqrt(R* delta); `pre`: see [`super::spring::force`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn force(
@@ -17,6 +17,7 @@ pub fn force(
     fcap: f64,
     hist: &mut Hist,
     dt: f64,
+    pre: Option<V3>,
 ) -> V3 {
-    super::spring::force(law.kt * sq, law.ct * m_eff * sq, n, vt, fcap, hist, dt)
+    super::spring::force(law.kt * sq, law.ct * m_eff * sq, n, vt, fcap, hist, dt, pre)
 }

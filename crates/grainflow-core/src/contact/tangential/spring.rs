@@ -5,10 +5,10 @@
 //! reset to -(F_t + c_t v_t)/k_t.
 use crate::vec3::*;
 
-/// Tangential force on i; updates the displacement in `hist[0..3]`.
+/// The stored displacement `h` rotated into the tangent plane of the unit normal `n`,
+/// keeping its length.
 #[inline(always)]
-pub fn force(kt: f64, ct: f64, n: V3, vt: V3, fcap: f64, hist: &mut Hist, dt: f64) -> V3 {
-    let h = hist_t(hist);
+pub fn rotate(h: V3, n: V3) -> V3 {
     let hn = dot(h, n);
     let mut xi = h;
     if hn != 0.0 {
@@ -19,6 +19,56 @@ pub fn force(kt: f64, ct: f64, n: V3, vt: V3, fcap: f64, hist: &mut Hist, dt: f6
             xi = scale(xi, (h2 / x2).sqrt());
         }
     }
+    xi
+}
+
+/// [`rotate`] for a pair, from the unnormalised branch vector `dx` (`r2 = |dx|^2`)
+/// instead of the unit normal: the same rotation, `xi = h - dx (h . dx)/r2` scaled by
+/// `sqrt(h^2 r2 / (h^2 r2 - (h . dx)^2))`. It needs neither `sqrt(r2)` nor the
+/// normal, so the contact's chain of divisions and square roots is half as long
+/// (the results differ from [`rotate`] by rounding only). A history nearly along the
+/// normal (where the difference would lose digits) takes [`rotate`]'s formula.
+#[inline(always)]
+pub fn rotate_dx(h: V3, dx: V3, r2: f64) -> V3 {
+    let hd = dot(h, dx);
+    if hd == 0.0 {
+        return h;
+    }
+    let h2 = norm2(h);
+    let xi = sub(h, scale(dx, hd / r2));
+    let a = h2 * r2;
+    let den = a - hd * hd;
+    if den > 1.0e-6 * a {
+        scale(xi, (a / den).sqrt())
+    } else {
+        let x2 = norm2(xi);
+        if x2 > 0.0 {
+            scale(xi, (h2 / x2).sqrt())
+        } else {
+            xi
+        }
+    }
+}
+
+/// Tangential force on i; updates the displacement in `hist[0..3]`. `pre`: the
+/// displacement already rotated into the tangent plane (see [`rotate_dx`]); `None`
+/// rotates `hist` about `n` here.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn force(
+    kt: f64,
+    ct: f64,
+    n: V3,
+    vt: V3,
+    fcap: f64,
+    hist: &mut Hist,
+    dt: f64,
+    pre: Option<V3>,
+) -> V3 {
+    let mut xi = match pre {
+        Some(x) => x,
+        None => rotate(hist_t(hist), n),
+    };
     xi = add(xi, scale(vt, dt));
     let mut f = [
         -kt * xi[0] - ct * vt[0],
