@@ -941,10 +941,19 @@ impl Engine {
                 frac_b: &self.frac_b,
                 frac_scale: self.frac_scale,
             };
+            let wide = wide_isa();
             macro_rules! pick {
-                ($nk:expr, $tk:expr) => {
-                    pair_chunk::<{ $nk }, { $tk }> as PairChunkFn
-                };
+                ($nk:expr, $tk:expr) => {{
+                    #[cfg(target_arch = "x86_64")]
+                    let f = if wide {
+                        pair_chunk_wide::<{ $nk }, { $tk }> as PairChunkFn
+                    } else {
+                        pair_chunk_base::<{ $nk }, { $tk }> as PairChunkFn
+                    };
+                    #[cfg(not(target_arch = "x86_64"))]
+                    let f = pair_chunk_base::<{ $nk }, { $tk }> as PairChunkFn;
+                    f
+                }};
             }
             use contact::{NK_DMT, NK_FRAC, NK_HERTZ, NK_HERTZ_ABS, NK_HYST, NK_JKR};
             use contact::{NK_KK, NK_LINEAR};
@@ -981,7 +990,8 @@ impl Engine {
                 let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                 let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                 // SAFETY: chunk c alone owns rows first..last and their pairs a..b (rows
-                // are contiguous and in order), all within the arrays (asserted above).
+                // are contiguous and in order), all within the arrays (asserted above);
+                // `f` is the wide variant only where `wide_isa` found the CPU has it.
                 unsafe {
                     let cpl = with_couples.then(|| {
                         (
@@ -1363,7 +1373,9 @@ type RowSums<'a> = (&'a mut [V3], &'a mut [V3]);
 /// Rolling/twisting slices of one chunk: per pair history and couple, per row sum.
 type Couples<'a> = Option<(&'a mut [Hist], &'a mut [V3], &'a mut [V3])>;
 
-type PairChunkFn = fn(
+/// A compiled variant of [`pair_chunk`]; `unsafe` because the variant built for wider
+/// instruction sets may only be called where the CPU has them ([`wide_isa`]).
+type PairChunkFn = unsafe fn(
     &PairCtx<'_>,
     usize,
     &mut [bool],
@@ -1373,8 +1385,62 @@ type PairChunkFn = fn(
     Option<&mut [Vec<f64>]>,
 );
 
+/// Whether this CPU runs the variants of the pair pass compiled for AVX-512 (x86-64-v4
+/// without its vector use: the scalar code is the same, but with 32 registers instead
+/// of 16 it spills less). The results are bit-identical: Rust never contracts `a*b + c`
+/// into an FMA, so enabling the instruction sets changes no arithmetic.
+fn wide_isa() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512vl")
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("fma")
+            && std::is_x86_feature_detected!("bmi2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`pair_chunk`] for the baseline instruction set.
+#[allow(clippy::too_many_arguments)]
+fn pair_chunk_base<const NK: u8, const TK: u8>(
+    ctx: &PairCtx<'_>,
+    first: usize,
+    chunk: &mut [bool],
+    hchunk: &mut [Hist],
+    sums: RowSums<'_>,
+    cpl: Couples<'_>,
+    frac: Option<&mut [Vec<f64>]>,
+) {
+    pair_chunk::<NK, TK>(ctx, first, chunk, hchunk, sums, cpl, frac)
+}
+
+/// [`pair_chunk`] compiled for AVX-512 (see [`wide_isa`]).
+///
+/// # Safety
+/// Only where [`wide_isa`] is true.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn pair_chunk_wide<const NK: u8, const TK: u8>(
+    ctx: &PairCtx<'_>,
+    first: usize,
+    chunk: &mut [bool],
+    hchunk: &mut [Hist],
+    sums: RowSums<'_>,
+    cpl: Couples<'_>,
+    frac: Option<&mut [Vec<f64>]>,
+) {
+    pair_chunk::<NK, TK>(ctx, first, chunk, hchunk, sums, cpl, frac)
+}
+
 /// The pair pass over the rows `first..first + CHUNK`, for one combination of law kinds
-/// fixed at compile time (no dispatch per pair).
+/// fixed at compile time (no dispatch per pair). Inlined into each instruction-set
+/// variant.
+#[inline(always)]
 fn pair_chunk<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
