@@ -1542,7 +1542,8 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 unsafe { *material.get_unchecked(j) as usize }
             };
             let r = r2.sqrt();
-            let nrm = scale(dx, 1.0 / r);
+            let u = 1.0 / r;
+            let nrm = scale(dx, u);
             let delta = rs - r;
             let law = &laws[matj];
             if delta <= 0.0 {
@@ -1566,9 +1567,15 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 }
                 continue;
             }
-            // relative velocity of the contact points
+            // relative velocity of the contact points, v_ij - (R_i w_i + R_j w_j) x n,
+            // and its normal part v_ij . n (the spin part is normal to n): from dx, so
+            // that only the last products wait for 1/r
+            let vij = sub(vi, vj);
             let wsum = add(scale(wi, ri), scale(wj, rj));
-            let vrel = sub(sub(vi, vj), cross(wsum, nrm));
+            let (cw, a) = (cross(wsum, dx), dot(vij, dx));
+            let vn = a * u;
+            let vrel = sub(vij, scale(cw, u));
+            let vt = sub(vrel, scale(nrm, vn));
             let mut h = *ph;
             let mut frac_d = 0.0;
             if NK == contact::NK_FRAC {
@@ -1584,7 +1591,16 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let pre = (TK == contact::TK_LINEAR || TK == contact::TK_MINDLIN)
                 .then(|| contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2));
             let mut cf = contact::evaluate_k::<NK, TK>(
-                law, delta, nrm, vrel, meff, reff, &mut h, dt, frac_d, pre,
+                law,
+                delta,
+                nrm,
+                (vn, vt),
+                meff,
+                reff,
+                &mut h,
+                dt,
+                frac_d,
+                pre,
             );
             if reach > 0.0 {
                 // in contact: the bridge forms (or holds), van der Waals at s_min

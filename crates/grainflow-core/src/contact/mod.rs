@@ -177,20 +177,22 @@ pub fn evaluate(
     dt: f64,
     frac_d: f64,
 ) -> ContactForce {
+    let vn = dot(vrel, n);
+    let v = (vn, sub(vrel, scale(n, vn)));
     macro_rules! go {
         ($nk:expr) => {
             match law.tangential {
                 TangentialKind::None => evaluate_k::<{ $nk }, TK_NONE>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
                 TangentialKind::Kinetic => evaluate_k::<{ $nk }, TK_KINETIC>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
                 TangentialKind::LinearHistory => evaluate_k::<{ $nk }, TK_LINEAR>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
                 TangentialKind::Mindlin => evaluate_k::<{ $nk }, TK_MINDLIN>(
-                    law, delta, n, vrel, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
                 ),
             }
         };
@@ -252,14 +254,15 @@ pub fn kind_codes(law: &PairLaw) -> (u8, u8) {
     (nk, tk)
 }
 
-/// [`evaluate`] with the law kinds as compile-time codes (`law` must be of those kinds).
+/// [`evaluate`] with the law kinds as compile-time codes (`law` must be of those kinds),
+/// given the normal and tangential parts `(v_n, v_t)` of the relative velocity.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_k<const NK: u8, const TK: u8>(
     law: &PairLaw,
     delta: f64,
     n: V3,
-    vrel: V3,
+    (vn, vt): (f64, V3),
     m_eff: f64,
     r_eff: f64,
     hist: &mut Hist,
@@ -267,8 +270,6 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     frac_d: f64,
     pre: Option<V3>,
 ) -> ContactForce {
-    let vn = dot(vrel, n);
-    let vt = sub(vrel, scale(n, vn));
     let sq = (r_eff * delta).sqrt();
     // `f_rep` is the repulsive (elastic + viscous) part, the base of the Coulomb limit;
     // adhesion (DMT, cohesion, the hysteretic adhesive branch) comes on top.
