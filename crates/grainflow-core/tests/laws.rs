@@ -85,3 +85,55 @@ fn issue_3_fractional_l1_scheme_is_exact_for_a_linear_overlap() {
         );
     }
 }
+
+/// The pair pass rotates the tangential history from the branch vector `dx` and `r2`
+/// (`spring::rotate_dx`), the walls from the unit normal (`spring::rotate`): the same
+/// rotation to rounding, into the tangent plane and keeping the length, also for a
+/// history nearly along the normal (the fallback branch) and for none at all.
+#[test]
+fn history_rotation_from_dx_matches_the_rotation_about_the_normal() {
+    use grainflow_core::contact::tangential::spring::{rotate, rotate_dx};
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut uni = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let mut worst: f64 = 0.0;
+    for case in 0..20_000 {
+        let r = 1e-3 * (0.5 + uni().abs());
+        let mut dx = [uni(), uni(), uni()];
+        let l = norm(dx);
+        dx = dx.map(|c| c * r / l);
+        let r2 = dot(dx, dx);
+        let n = dx.map(|c| c / r2.sqrt());
+        // a tangential history with a normal part: small (a step's rotation), large,
+        // or nearly all normal (every 10th case)
+        let tilt = match case % 10 {
+            0 => 1e3,
+            1..=4 => 1e-6,
+            _ => 0.3,
+        };
+        let mut h = [uni(), uni(), uni()];
+        let hn = dot(h, n);
+        h = [0, 1, 2].map(|a| 1e-6 * (h[a] - hn * n[a] + tilt * n[a] * uni().abs()));
+        let a = rotate(h, n);
+        let b = rotate_dx(h, dx, r2);
+        let scale = norm(h);
+        let d = norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]) / scale;
+        worst = worst.max(d);
+        // the result lies in the tangent plane and keeps |h| (to rounding, or to the
+        // accuracy of the near-normal direction in the fallback)
+        assert!(dot(b, n).abs() <= 1e-9 * scale, "case {case}: not tangent");
+        assert!(
+            (norm(b) - scale).abs() <= 1e-9 * scale,
+            "case {case}: length changed"
+        );
+    }
+    assert!(worst < 1e-9, "largest relative difference {worst:e}");
+    // no history: unchanged
+    assert_eq!(rotate_dx([0.0; 3], [1e-3, 0.0, 0.0], 1e-6), [0.0; 3]);
+}
