@@ -106,6 +106,10 @@ pub struct Engine {
     /// particles, added up in chunk order into the wall's force (scratch).
     #[serde(skip)]
     wall_partial: Vec<V3>,
+    /// Use only the baseline pair pass (not the AVX-512 variant), for comparisons; not
+    /// part of the state (the variants give the same bits).
+    #[serde(skip)]
+    pub baseline_only: bool,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -268,6 +272,7 @@ impl Engine {
             row_couple: Vec::new(),
             scratch: Default::default(),
             wall_partial: Vec::new(),
+            baseline_only: false,
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -941,7 +946,7 @@ impl Engine {
                 frac_b: &self.frac_b,
                 frac_scale: self.frac_scale,
             };
-            let wide = wide_isa();
+            let wide = !self.baseline_only && wide_isa();
             macro_rules! pick {
                 ($nk:expr, $tk:expr) => {{
                     #[cfg(target_arch = "x86_64")]
@@ -1389,7 +1394,7 @@ type PairChunkFn = unsafe fn(
 /// without its vector use: the scalar code is the same, but with 32 registers instead
 /// of 16 it spills less). The results are bit-identical: Rust never contracts `a*b + c`
 /// into an FMA, so enabling the instruction sets changes no arithmetic.
-fn wide_isa() -> bool {
+pub fn wide_isa() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx512f")

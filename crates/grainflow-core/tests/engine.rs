@@ -262,3 +262,68 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
     // same normal law: same contact time either way
     assert_eq!(dts[0].1, dts[1].1);
 }
+
+/// The AVX-512 variant of the pair pass (`pair_chunk_wide`) gives the same bits as the
+/// baseline pass: a dense polydisperse lattice on a floor under gravity (Hertz without
+/// relative damping + Mindlin, the LAMMPS gran/hertz/history model), stirred by random
+/// velocities, with many sticking and sliding contacts. On a CPU without AVX-512 both
+/// runs take the baseline pass (and the test says so).
+#[test]
+fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
+    let (m, a) = (8usize, 1.0e-3);
+    let run = |baseline: bool| {
+        let l = m as f64 * a;
+        let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
+        c.gravity = [0.0, 0.0, -9.81];
+        c.contact.restitution = None;
+        c.contact.stiffness = Some(7.3e7);
+        c.contact.damping = Some(2.0e5);
+        c.contact.tangential = TangentialKind::Mindlin;
+        c.contact.tangential_stiffness = Some(2.1e7);
+        c.contact.tangential_damping = Some(1.0e5);
+        c.walls = vec![WallConfig {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+            material: "m".into(),
+            motion: MotionConfig::Fixed,
+        }];
+        let mut e = Engine::new(c).unwrap();
+        let mut s = 5u64;
+        let mut np = NewParticles::default();
+        for k in 0..m * m * m {
+            let (x, y, z) = (k % m, (k / m) % m, k / (m * m));
+            np.position.push([
+                (x as f64 + 0.5) * a,
+                (y as f64 + 0.5) * a,
+                (z as f64 + 0.5) * a + 1e-5,
+            ]);
+            // radii 0.4996 to 0.5002 of the spacing: neighbours overlap by up to
+            // 0.04 % of a or are up to 0.08 % of a apart
+            np.radius.push(a * (0.5002 - 0.0006 * lcg(&mut s)));
+            np.velocity
+                .push([0.2 * (lcg(&mut s) - 0.5), 0.2 * (lcg(&mut s) - 0.5), -0.1]);
+            np.angular_velocity.push([0.0; 3]);
+            np.material.push(0);
+            np.frozen.push(false);
+        }
+        e.add_particles(np).unwrap();
+        e.baseline_only = baseline;
+        // the most contacts seen at once, and the steps with a contact sliding somewhere
+        let mut most = 0;
+        for _ in 0..8 {
+            e.run_steps(500).unwrap();
+            most = most.max(e.observables().contact_count);
+        }
+        (e, most)
+    };
+    let ((a, most), (b, _)) = (run(true), run(false));
+    assert!(most > 500, "too few contacts: {most}");
+    assert_eq!(a.particles.pos, b.particles.pos);
+    assert_eq!(a.particles.vel, b.particles.vel);
+    assert_eq!(a.particles.omega, b.particles.omega);
+    assert_eq!(a.nlist.hist, b.nlist.hist);
+    assert_eq!(a.observables(), b.observables());
+    if !grainflow_core::sim::wide_isa() {
+        eprintln!("no AVX-512 on this CPU: both runs used the baseline pair pass");
+    }
+}
