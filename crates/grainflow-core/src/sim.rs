@@ -778,15 +778,18 @@ impl Engine {
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         self.prepare()?;
         let pool = self.pool.take().expect("thread pool");
-        let r = (|| {
+        // one hand-over to the pool for the whole run, not one per step (each costs a
+        // wake-up of the worker threads: tens of microseconds, which on a bed of 1000
+        // particles is as much as the step itself)
+        let r = pool.install(|| {
             // the kick + drift that opens a step is fused into the pass that closes the
             // step before it (same operations in the same order, one pass less)
             let mut disp2 = None;
             for k in 0..n {
-                disp2 = pool.install(|| self.step_once(disp2, k + 1 < n))?;
+                disp2 = self.step_once(disp2, k + 1 < n)?;
             }
             Ok(())
-        })();
+        });
         self.pool = Some(pool);
         r
     }
