@@ -106,6 +106,13 @@ pub struct Engine {
     /// particles, added up in chunk order into the wall's force (scratch).
     #[serde(skip)]
     wall_partial: Vec<V3>,
+    /// Per particle and wall: false when all its wall slots (history, force, rolling
+    /// history, fractional history) are known to be zero, so that the gather pass can
+    /// skip a particle apart from the wall without reading them. Set for every slot
+    /// at list rebuilds (slots are permuted, `wall_force` is not) and when missing
+    /// (after a restore); the next gather pass checks and clears (scratch, not state).
+    #[serde(skip)]
+    wall_dirty: Vec<bool>,
     /// Use only the baseline pair pass (not the AVX-512 variant), for comparisons; not
     /// part of the state (the variants give the same bits).
     #[serde(skip)]
@@ -272,6 +279,7 @@ impl Engine {
             row_couple: Vec::new(),
             scratch: Default::default(),
             wall_partial: Vec::new(),
+            wall_dirty: Vec::new(),
             baseline_only: false,
             config,
         };
@@ -758,6 +766,7 @@ impl Engine {
     /// Sort the particles and rebuild the list (carrying every history over); must run
     /// inside the engine's thread pool.
     fn rebuild_lists(&mut self) {
+        self.wall_dirty.fill(true);
         self.nlist.rebuild(
             &self.domain,
             &mut self.particles,
@@ -1085,6 +1094,10 @@ impl Engine {
         let (frac_b, frac_scale) = (&self.frac_b[..], self.frac_scale);
         self.wall_partial
             .resize(n.div_ceil(CHUNK) * wstride, [0.0; 3]);
+        if self.wall_dirty.len() != n * wstride {
+            self.wall_dirty = vec![true; n * wstride];
+        }
+        let wdirty = &mut self.wall_dirty;
         let wpart = &mut self.wall_partial;
         let (bad, disp2) = p
             .force
@@ -1098,9 +1111,10 @@ impl Engine {
             .zip(wrh.par_chunks_mut(CHUNK * wstride))
             .zip(wfrac.par_chunks_mut(CHUNK * wstride))
             .zip(wpart.par_chunks_mut(wstride))
+            .zip(wdirty.par_chunks_mut(CHUNK * wstride))
             .enumerate()
             .map(
-                |(c, (((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr), wp))| {
+                |(c, ((((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr), wp), wd))| {
                     wp.fill([0.0; 3]);
                     let o = c * CHUNK;
                     let len = fo.len();
@@ -1157,6 +1171,14 @@ impl Engine {
                                     fw = scale(nrm, -fa);
                                     flag = if holds { 1.0 } else { 0.0 };
                                 }
+                                if !wd[slot] && flag == 0.0 && fw.iter().all(|x| x.to_bits() == 0) {
+                                    // apart and clean, and stays so: every slot is zero
+                                    // already (and wp[w] - (+0) = wp[w]); the sum keeps
+                                    // its add of zeros, for the same bits
+                                    f = add(f, fw);
+                                    continue;
+                                }
+                                wd[slot] = flag != 0.0 || fw != [0.0; 3];
                                 // apart: most particles stay so, write only on a change
                                 // (saves dirtying the cache lines)
                                 let hw = [0.0, 0.0, 0.0, flag];
@@ -1176,6 +1198,7 @@ impl Engine {
                                 }
                                 continue;
                             }
+                            wd[slot] = true;
                             let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
                             let law = law_at(material[k]);
                             let mut h = whc[slot];

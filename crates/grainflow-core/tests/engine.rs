@@ -327,3 +327,67 @@ fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
         eprintln!("no AVX-512 on this CPU: both runs used the baseline pair pass");
     }
 }
+
+/// The gather pass skips particles apart from a wall whose wall slots are known to be
+/// zero (`wall_dirty`). Spheres dropped on a frictional floor bounce, roll and leave it
+/// again, through list rebuilds (which permute the slots): at every check, a particle
+/// apart from the floor has zero wall history and wall force, and the floor's total is
+/// minus the sum of the stored forces.
+#[test]
+fn wall_slots_of_particles_apart_from_a_wall_are_zero() {
+    let mut c = config(NormalKind::Hertz, [true, true, false], [0.01, 0.01, 0.05]);
+    c.gravity = [0.0, 0.0, -9.81];
+    c.skin = Some(1e-3);
+    // tangential damping: a contact that ends sliding leaves a spring -c_t v_t / k_t
+    c.contact.tangential_damping = Some(0.05);
+    c.walls = vec![WallConfig {
+        point: [0.0; 3],
+        normal: [0.0, 0.0, 1.0],
+        material: "m".into(),
+        motion: MotionConfig::Fixed,
+    }];
+    let mut e = Engine::new(c).unwrap();
+    let mut np = random_particles(60, 0.01, 4e-4, 3);
+    for (x, v) in np.position.iter_mut().zip(np.velocity.iter_mut()) {
+        x[2] += 1e-3;
+        v[2] = -0.5 - 2.0 * v[2].abs(); // onto the floor, at different speeds
+    }
+    e.add_particles(np).unwrap();
+    let (mut touched, mut left) = (0, 0);
+    let mut was = [false; 60];
+    let builds = e.nlist.builds;
+    for _ in 0..1500 {
+        e.run_steps(20).unwrap();
+        let mut sum = [0.0; 3];
+        let order = e.order_by_id();
+        for (q, &i) in order.iter().enumerate() {
+            let (x, r) = (e.particles.pos[i], e.particles.radius[i]);
+            let on = x[2] < r;
+            if on {
+                // (a separating contact may have a clipped normal force, and then none)
+                if e.wall_force[i] != [0.0; 3] {
+                    touched += 1;
+                }
+            } else {
+                assert_eq!(e.wall_hist[i], [0.0; 4], "particle {i} apart: history");
+                assert_eq!(e.wall_force[i], [0.0; 3], "particle {i} apart: force");
+                if was[q] {
+                    left += 1;
+                }
+            }
+            was[q] = on;
+            for (s, f) in sum.iter_mut().zip(e.wall_force[i]) {
+                *s += f;
+            }
+        }
+        for a in 0..3 {
+            let tot = e.walls[0].force[a];
+            assert!(
+                (tot + sum[a]).abs() <= 1e-12 * (1.0 + sum[a].abs()),
+                "{tot} vs {sum:?}"
+            );
+        }
+    }
+    assert!(touched > 20 && left > 5, "touched {touched}, left {left}");
+    assert!(e.nlist.builds > builds + 1);
+}
