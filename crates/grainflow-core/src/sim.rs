@@ -500,6 +500,7 @@ impl Engine {
             + b(&nl.ref_pos)
             + b(&self.wall_hist)
             + b(&self.wall_force)
+            + b(&self.wall_dirty)
     }
 
     /// Slot indices ordered by particle id (the order arrays are shown to users).
