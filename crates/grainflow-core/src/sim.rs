@@ -1275,8 +1275,11 @@ impl Engine {
                                 w[a] += half * t[a] * ii;
                             }
                             // one test for nine numbers: a sum of finite numbers is finite
-                            // (unless it overflows, which is as bad)
-                            let sum = v[0] + v[1] + v[2] + w[0] + w[1] + w[2] + x[0] + x[1] + x[2];
+                            // (unless it overflows, which is as bad); summed as a tree,
+                            // a shorter chain of dependent adds
+                            let sum = ((v[0] + v[1]) + (v[2] + w[0]))
+                                + ((w[1] + w[2]) + (x[0] + x[1]))
+                                + x[2];
                             if bad == usize::MAX && !sum.is_finite() {
                                 bad = i;
                             }
