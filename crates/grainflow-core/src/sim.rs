@@ -1440,7 +1440,6 @@ pub fn wide_isa() -> bool {
 }
 
 /// [`pair_chunk`] for the baseline instruction set.
-#[allow(clippy::too_many_arguments)]
 fn pair_chunk_base<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
@@ -1459,7 +1458,6 @@ fn pair_chunk_base<const NK: u8, const TK: u8>(
 /// Only where [`wide_isa`] is true.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn pair_chunk_wide<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
@@ -1623,19 +1621,21 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             }
             // the tangential history rotated from dx and r2 (not from the normal): the
             // division and square root of the rotation start without waiting for r
-            let pre = (TK == contact::TK_LINEAR || TK == contact::TK_MINDLIN)
-                .then(|| contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2));
+            let xi = if TK == contact::TK_LINEAR || TK == contact::TK_MINDLIN {
+                contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2)
+            } else {
+                [0.0; 3]
+            };
             let mut cf = contact::evaluate_k::<NK, TK>(
                 law,
                 delta,
-                nrm,
+                xi,
                 (vn, vt),
                 meff,
                 reff,
                 &mut h,
                 dt,
                 frac_d,
-                pre,
             );
             if reach > 0.0 {
                 // in contact: the bridge forms (or holds), van der Waals at s_min

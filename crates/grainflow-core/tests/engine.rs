@@ -43,6 +43,16 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
     }
 }
 
+/// A fixed floor at z = 0 of material "m".
+fn floor() -> WallConfig {
+    WallConfig {
+        point: [0.0; 3],
+        normal: [0.0, 0.0, 1.0],
+        material: "m".into(),
+        motion: MotionConfig::Fixed,
+    }
+}
+
 fn lcg(seed: &mut u64) -> f64 {
     *seed = seed
         .wrapping_mul(6364136223846793005)
@@ -281,12 +291,7 @@ fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
         c.contact.tangential = TangentialKind::Mindlin;
         c.contact.tangential_stiffness = Some(2.1e7);
         c.contact.tangential_damping = Some(1.0e5);
-        c.walls = vec![WallConfig {
-            point: [0.0; 3],
-            normal: [0.0, 0.0, 1.0],
-            material: "m".into(),
-            motion: MotionConfig::Fixed,
-        }];
+        c.walls = vec![floor()];
         let mut e = Engine::new(c).unwrap();
         let mut s = 5u64;
         let mut np = NewParticles::default();
@@ -340,12 +345,7 @@ fn wall_slots_of_particles_apart_from_a_wall_are_zero() {
     c.skin = Some(1e-3);
     // tangential damping: a contact that ends sliding leaves a spring -c_t v_t / k_t
     c.contact.tangential_damping = Some(0.05);
-    c.walls = vec![WallConfig {
-        point: [0.0; 3],
-        normal: [0.0, 0.0, 1.0],
-        material: "m".into(),
-        motion: MotionConfig::Fixed,
-    }];
+    c.walls = vec![floor()];
     let mut e = Engine::new(c).unwrap();
     let mut np = random_particles(60, 0.01, 4e-4, 3);
     for (x, v) in np.position.iter_mut().zip(np.velocity.iter_mut()) {

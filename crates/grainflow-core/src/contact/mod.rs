@@ -179,20 +179,22 @@ pub fn evaluate(
 ) -> ContactForce {
     let vn = dot(vrel, n);
     let v = (vn, sub(vrel, scale(n, vn)));
+    // the tangential history rotated about the normal (zero for the laws without one)
+    let xi = tangential::spring::rotate(hist_t(hist), n);
     macro_rules! go {
         ($nk:expr) => {
             match law.tangential {
                 TangentialKind::None => evaluate_k::<{ $nk }, TK_NONE>(
-                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, xi, v, m_eff, r_eff, hist, dt, frac_d,
                 ),
                 TangentialKind::Kinetic => evaluate_k::<{ $nk }, TK_KINETIC>(
-                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, xi, v, m_eff, r_eff, hist, dt, frac_d,
                 ),
                 TangentialKind::LinearHistory => evaluate_k::<{ $nk }, TK_LINEAR>(
-                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, xi, v, m_eff, r_eff, hist, dt, frac_d,
                 ),
                 TangentialKind::Mindlin => evaluate_k::<{ $nk }, TK_MINDLIN>(
-                    law, delta, n, v, m_eff, r_eff, hist, dt, frac_d, None,
+                    law, delta, xi, v, m_eff, r_eff, hist, dt, frac_d,
                 ),
             }
         };
@@ -255,20 +257,22 @@ pub fn kind_codes(law: &PairLaw) -> (u8, u8) {
 }
 
 /// [`evaluate`] with the law kinds as compile-time codes (`law` must be of those kinds),
-/// given the normal and tangential parts `(v_n, v_t)` of the relative velocity.
+/// given the tangential history `xi` already rotated into the tangent plane (pairs:
+/// [`tangential::spring::rotate_dx`], walls: [`tangential::spring::rotate`]; unused by
+/// the laws without one) and the normal and tangential parts `(v_n, v_t)` of the
+/// relative velocity.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_k<const NK: u8, const TK: u8>(
     law: &PairLaw,
     delta: f64,
-    n: V3,
+    xi: V3,
     (vn, vt): (f64, V3),
     m_eff: f64,
     r_eff: f64,
     hist: &mut Hist,
     dt: f64,
     frac_d: f64,
-    pre: Option<V3>,
 ) -> ContactForce {
     let sq = (r_eff * delta).sqrt();
     // `f_rep` is the repulsive (elastic + viscous) part, the base of the Coulomb limit;
@@ -292,8 +296,8 @@ pub fn evaluate_k<const NK: u8, const TK: u8>(
     let ft = match TK {
         TK_NONE => [0.0; 3],
         TK_KINETIC => tangential::kinetic::force(law, vt, fcap),
-        TK_LINEAR => tangential::linear_history::force(law, n, vt, fcap, hist, dt, pre),
-        _ => tangential::mindlin::force(law, sq, m_eff, n, vt, fcap, hist, dt, pre),
+        TK_LINEAR => tangential::linear_history::force(law, xi, vt, fcap, hist, dt),
+        _ => tangential::mindlin::force(law, sq, m_eff, xi, vt, fcap, hist, dt),
     };
     ContactForce { fn_mag, f_rep, ft }
 }

@@ -37,7 +37,8 @@ pub fn couple(
             // tangent plane keeping its length, advanced by w_roll dt, capped at
             // mu_r R* F_n (no damping)
             let cap = law.mu_r * r_eff * f;
-            m = super::tangential::spring::force(law.k_r, 0.0, n, w_roll, cap, h, dt, None);
+            let xi = super::tangential::spring::rotate(hist_t(h), n);
+            m = super::tangential::spring::force(law.k_r, 0.0, xi, w_roll, cap, h, dt);
         }
     }
     if law.twisting == TwistingKind::Spring {

@@ -4,17 +4,9 @@
 use crate::contact::PairLaw;
 use crate::vec3::*;
 
-/// Tangential force on i (`pre`: see [`super::spring::force`]).
+/// Tangential force on i (`xi`: the history rotated into the tangent plane, see
+/// [`super::spring::force`]).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn force(
-    law: &PairLaw,
-    n: V3,
-    vt: V3,
-    fcap: f64,
-    hist: &mut Hist,
-    dt: f64,
-    pre: Option<V3>,
-) -> V3 {
-    super::spring::force(law.kt, law.ct, n, vt, fcap, hist, dt, pre)
+pub fn force(law: &PairLaw, xi: V3, vt: V3, fcap: f64, hist: &mut Hist, dt: f64) -> V3 {
+    super::spring::force(law.kt, law.ct, xi, vt, fcap, hist, dt)
 }

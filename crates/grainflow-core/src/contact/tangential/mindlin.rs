@@ -5,19 +5,19 @@
 use crate::contact::PairLaw;
 use crate::vec3::*;
 
-/// Tangential force on i (`sq` = sqrt(R* delta); `pre`: see [`super::spring::force`]).
+/// Tangential force on i (`sq` = sqrt(R* delta); `xi`: the history rotated into the
+/// tangent plane, see [`super::spring::force`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn force(
     law: &PairLaw,
     sq: f64,
     m_eff: f64,
-    n: V3,
+    xi: V3,
     vt: V3,
     fcap: f64,
     hist: &mut Hist,
     dt: f64,
-    pre: Option<V3>,
 ) -> V3 {
-    super::spring::force(law.kt * sq, law.ct * m_eff * sq, n, vt, fcap, hist, dt, pre)
+    super::spring::force(law.kt * sq, law.ct * m_eff * sq, xi, vt, fcap, hist, dt)
 }

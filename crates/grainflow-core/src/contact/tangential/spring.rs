@@ -1,8 +1,9 @@
 //! The tangential spring with history and Coulomb limit shared by the linear_history
-//! (Cundall & Strack 1979, seed 000 model II) and Mindlin laws: the stored displacement
-//! xi is rotated into the current tangent plane keeping its length, incremented by
-//! v_t dt, F_t = -k_t xi - c_t v_t, and when |F_t| > mu F_n the force is capped and xi
-//! reset to -(F_t + c_t v_t)/k_t.
+//! (Cundall & Strack 1979, seed 000 model II) and Mindlin laws (and the rolling spring):
+//! the stored displacement xi is rotated into the current tangent plane keeping its
+//! length ([`rotate`] about the normal, or [`rotate_dx`] from the branch vector; the
+//! caller rotates), incremented by v_t dt, F_t = -k_t xi - c_t v_t, and when
+//! |F_t| > mu F_n the force is capped and xi reset to -(F_t + c_t v_t)/k_t.
 use crate::vec3::*;
 
 /// The stored displacement `h` rotated into the tangent plane of the unit normal `n`,
@@ -10,16 +11,21 @@ use crate::vec3::*;
 #[inline(always)]
 pub fn rotate(h: V3, n: V3) -> V3 {
     let hn = dot(h, n);
-    let mut xi = h;
-    if hn != 0.0 {
-        let h2 = norm2(h);
-        xi = sub(h, scale(n, hn));
-        let x2 = norm2(xi);
-        if x2 > 0.0 {
-            xi = scale(xi, (h2 / x2).sqrt());
-        }
+    if hn == 0.0 {
+        return h;
     }
-    xi
+    rescale(sub(h, scale(n, hn)), norm2(h))
+}
+
+/// `xi` scaled to the length `sqrt(h2)` (unchanged when it is zero).
+#[inline(always)]
+fn rescale(xi: V3, h2: f64) -> V3 {
+    let x2 = norm2(xi);
+    if x2 > 0.0 {
+        scale(xi, (h2 / x2).sqrt())
+    } else {
+        xi
+    }
 }
 
 /// [`rotate`] for a pair, from the unnormalised branch vector `dx` (`r2 = |dx|^2`)
@@ -41,35 +47,15 @@ pub fn rotate_dx(h: V3, dx: V3, r2: f64) -> V3 {
     if den > 1.0e-6 * a {
         scale(xi, (a / den).sqrt())
     } else {
-        let x2 = norm2(xi);
-        if x2 > 0.0 {
-            scale(xi, (h2 / x2).sqrt())
-        } else {
-            xi
-        }
+        rescale(xi, h2)
     }
 }
 
-/// Tangential force on i; updates the displacement in `hist[0..3]`. `pre`: the
-/// displacement already rotated into the tangent plane (see [`rotate_dx`]); `None`
-/// rotates `hist` about `n` here.
+/// Tangential force on i from `xi`, the stored displacement `hist[0..3]` already
+/// rotated into the tangent plane; stores the new displacement in `hist[0..3]`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn force(
-    kt: f64,
-    ct: f64,
-    n: V3,
-    vt: V3,
-    fcap: f64,
-    hist: &mut Hist,
-    dt: f64,
-    pre: Option<V3>,
-) -> V3 {
-    let mut xi = match pre {
-        Some(x) => x,
-        None => rotate(hist_t(hist), n),
-    };
-    xi = add(xi, scale(vt, dt));
+pub fn force(kt: f64, ct: f64, xi: V3, vt: V3, fcap: f64, hist: &mut Hist, dt: f64) -> V3 {
+    let mut xi = add(xi, scale(vt, dt));
     let mut f = [
         -kt * xi[0] - ct * vt[0],
         -kt * xi[1] - ct * vt[1],
