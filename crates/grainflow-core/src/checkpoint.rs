@@ -26,6 +26,7 @@ impl Engine {
         }
         let mut e: Engine =
             bincode::deserialize(&bytes[8..]).map_err(|e| Error::Checkpoint(e.to_string()))?;
+        e.nlist.sync_derived();
         e.set_threads(threads)?;
         Ok(e)
     }

@@ -76,6 +76,12 @@ pub struct NeighborList {
     pub ref_pos: Vec<V3>,
     /// Number of builds so far.
     pub builds: u64,
+    /// Mean over the rows with pairs of the distance in slots from the row to its
+    /// farthest partner (`max j - i`), at the last build: how far the pair pass reaches
+    /// ahead in the particle arrays. Not stored in checkpoints (see
+    /// [`NeighborList::sync_derived`]).
+    #[serde(skip)]
+    pub mean_reach_ahead: f64,
 }
 
 /// Cell grid geometry for one build.
@@ -221,9 +227,86 @@ impl Grid {
     }
 }
 
+/// List entries ahead of the current one whose partner data and reverse slot the pair
+/// pass prefetches (when [`NeighborList::prefetch_pays`]).
+pub const PREFETCH_AHEAD: usize = 24;
+
+/// The reach-ahead window, in units of the core's L2 cache, above which the pair pass
+/// prefetches. Measured on a core with 2 MiB of L2 (the `bench/scaling.py` beds, 1
+/// thread): prefetching cost 5 % of the pair pass at 1e5 particles (window 1.8 MB) and
+/// the 80k benchmark bed (0.7 MB), and saved 9 % at 3e5 (5.3 MB) and 15 % at 1e6
+/// (17.6 MB).
+pub const PREFETCH_WINDOW_L2: f64 = 1.5;
+
+/// Size of this machine's L2 (data or unified) cache in bytes, as Linux reports it for
+/// CPU 0 (2 MiB where it cannot be read).
+pub fn l2_bytes() -> f64 {
+    static L2: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *L2.get_or_init(|| {
+        let dir = "/sys/devices/system/cpu/cpu0/cache";
+        let read = |idx: usize, f: &str| std::fs::read_to_string(format!("{dir}/index{idx}/{f}"));
+        for idx in 0..8 {
+            let (Ok(level), Ok(kind), Ok(size)) =
+                (read(idx, "level"), read(idx, "type"), read(idx, "size"))
+            else {
+                continue;
+            };
+            if level.trim() == "2" && kind.trim() != "Instruction" {
+                let t = size.trim();
+                let (num, mul) = match t.strip_suffix('K') {
+                    Some(v) => (v, 1024.0),
+                    None => match t.strip_suffix('M') {
+                        Some(v) => (v, 1024.0 * 1024.0),
+                        None => (t, 1.0),
+                    },
+                };
+                if let Ok(v) = num.parse::<f64>() {
+                    return v * mul;
+                }
+            }
+        }
+        2.0 * 1024.0 * 1024.0
+    })
+}
+
 impl NeighborList {
     /// The code of no shift.
     pub const NO_SHIFT: u8 = 13;
+
+    /// Recompute what is derived from the list and not stored in checkpoints
+    /// ([`NeighborList::mean_reach_ahead`]).
+    pub fn sync_derived(&mut self) {
+        let n = self.row_start.len().saturating_sub(1);
+        let (mut sum, mut rows) = (0u64, 0u64);
+        for i in 0..n {
+            let (s, e) = (self.row_start[i] as usize, self.row_start[i + 1] as usize);
+            if let Some(&jmax) = self.j[s..e].iter().max() {
+                sum += (jmax as u64).saturating_sub(i as u64);
+                rows += 1;
+            }
+        }
+        self.mean_reach_ahead = if rows > 0 {
+            sum as f64 / rows as f64
+        } else {
+            0.0
+        };
+    }
+
+    /// Whether the pair pass should prefetch each pair's partner and reverse slot a
+    /// few entries ahead ([`PREFETCH_AHEAD`]): when the part of the particle arrays and
+    /// of the reverse-ordered pair forces that the rows reach ahead is larger than
+    /// [`PREFETCH_WINDOW_L2`] times the L2 cache ([`l2_bytes`]), so that it no longer
+    /// stays there.
+    pub fn prefetch_pays(&self) -> bool {
+        let n = self.row_start.len().saturating_sub(1);
+        if n == 0 {
+            return false;
+        }
+        let pairs_per = self.j.len() as f64 / n as f64;
+        // x, v, omega, R of a partner and its reverse slots (PairData)
+        let per_particle = 80.0 + pairs_per * std::mem::size_of::<PairData>() as f64;
+        self.mean_reach_ahead * per_particle > PREFETCH_WINDOW_L2 * l2_bytes()
+    }
 
     /// Sort the particles by cell and rebuild the list, carrying history over.
     ///
@@ -526,6 +609,7 @@ impl NeighborList {
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();
         self.builds += 1;
+        self.sync_derived();
     }
 }
 

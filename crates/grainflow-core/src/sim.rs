@@ -3,7 +3,7 @@ use crate::config::{EngineConfig, NormalKind, RollingKind, TangentialKind, Twist
 use crate::contact::{self, PairLaw};
 use crate::domain::Domain;
 use crate::error::{check_finite, check_nonneg, check_positive, Error, Result};
-use crate::neighbor::{NeighborList, PairData};
+use crate::neighbor::{NeighborList, PairData, PREFETCH_AHEAD};
 use crate::state::{mass_inertia, ParticleSet};
 use crate::vec3::*;
 use crate::wall::{Motion, PlaneWall};
@@ -117,6 +117,11 @@ pub struct Engine {
     /// part of the state (the variants give the same bits).
     #[serde(skip)]
     pub baseline_only: bool,
+    /// Prefetch in the pair pass: `None` where [`NeighborList::prefetch_pays`], or
+    /// forced on or off, for comparisons; not part of the state (the same bits either
+    /// way).
+    #[serde(skip)]
+    pub prefetch: Option<bool>,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -281,6 +286,7 @@ impl Engine {
             wall_partial: Vec::new(),
             wall_dirty: Vec::new(),
             baseline_only: false,
+            prefetch: None,
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -954,6 +960,7 @@ impl Engine {
                 shifts,
                 reduced,
                 reach: nl.reach,
+                prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
                 rev_pos,
                 pairs_ptr,
                 frac_b: &self.frac_b,
@@ -1395,6 +1402,8 @@ struct PairCtx<'a> {
     shifts: &'a [V3],
     reduced: &'a [[f64; 2]],
     reach: f64,
+    /// Prefetch partners and reverse slots [`PREFETCH_AHEAD`] entries ahead.
+    prefetch: bool,
     rev_pos: &'a [u32],
     pairs_ptr: Shared<PairData>,
     frac_b: &'a [f64],
@@ -1500,6 +1509,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         shifts,
         reduced,
         reach,
+        prefetch,
         rev_pos,
         pairs_ptr,
         frac_b,
@@ -1513,6 +1523,8 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     };
     let last = (first + CHUNK).min(n);
     let base = row_start[first] as usize;
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = prefetch;
     for i in first..last {
         let mut fsum = [0.0; 3];
         let mut csum = [0.0; 3];
@@ -1528,6 +1540,19 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         assert!(e - base <= chunk.len() && e - base <= hchunk.len());
         for k in s..e {
             let q = k - base;
+            #[cfg(target_arch = "x86_64")]
+            if prefetch {
+                use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                let ka = (k + PREFETCH_AHEAD).min(jv.len() - 1);
+                // SAFETY: ka < jv.len() = rev_pos.len(); a prefetch of an address inside
+                // the arrays (a slot of pairs, a particle of vel and omega) reads nothing.
+                unsafe {
+                    let (sa, ja) = (*rev_pos.get_unchecked(ka), *jv.get_unchecked(ka));
+                    _mm_prefetch::<_MM_HINT_T0>(pairs_ptr.0.add(sa as usize) as *const i8);
+                    _mm_prefetch::<_MM_HINT_T0>(vel.as_ptr().add(ja as usize) as *const i8);
+                    _mm_prefetch::<_MM_HINT_T0>(omega.as_ptr().add(ja as usize) as *const i8);
+                }
+            }
             // SAFETY: bounds asserted above for the whole row.
             let (j, sh, [reff, meff], tch, ph) = unsafe {
                 (

@@ -273,15 +273,16 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
     assert_eq!(dts[0].1, dts[1].1);
 }
 
-/// The AVX-512 variant of the pair pass (`pair_chunk_wide`) gives the same bits as the
-/// baseline pass: a dense polydisperse lattice on a floor under gravity (Hertz without
-/// relative damping + Mindlin, the LAMMPS gran/hertz/history model), stirred by random
-/// velocities, with many sticking and sliding contacts. On a CPU without AVX-512 both
-/// runs take the baseline pass (and the test says so).
+/// The AVX-512 variant of the pair pass (`pair_chunk_wide`), and the pass with its
+/// prefetches forced on, give the same bits as the baseline pass: a dense polydisperse
+/// lattice on a floor under gravity (Hertz without relative damping + Mindlin, the
+/// LAMMPS gran/hertz/history model), stirred by random velocities, with many sticking
+/// and sliding contacts. On a CPU without AVX-512 the first two runs take the baseline
+/// pass (and the test says so).
 #[test]
 fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
     let (m, a) = (8usize, 1.0e-3);
-    let run = |baseline: bool| {
+    let run = |baseline: bool, prefetch: bool| {
         let l = m as f64 * a;
         let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
         c.gravity = [0.0, 0.0, -9.81];
@@ -313,6 +314,7 @@ fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
         }
         e.add_particles(np).unwrap();
         e.baseline_only = baseline;
+        e.prefetch = Some(prefetch);
         // the most contacts seen at once, and the steps with a contact sliding somewhere
         let mut most = 0;
         for _ in 0..8 {
@@ -321,13 +323,15 @@ fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
         }
         (e, most)
     };
-    let ((a, most), (b, _)) = (run(true), run(false));
+    let (a, most) = run(true, false);
     assert!(most > 500, "too few contacts: {most}");
-    assert_eq!(a.particles.pos, b.particles.pos);
-    assert_eq!(a.particles.vel, b.particles.vel);
-    assert_eq!(a.particles.omega, b.particles.omega);
-    assert_eq!(a.nlist.hist, b.nlist.hist);
-    assert_eq!(a.observables(), b.observables());
+    for (b, _) in [run(false, false), run(false, true), run(true, true)] {
+        assert_eq!(a.particles.pos, b.particles.pos);
+        assert_eq!(a.particles.vel, b.particles.vel);
+        assert_eq!(a.particles.omega, b.particles.omega);
+        assert_eq!(a.nlist.hist, b.nlist.hist);
+        assert_eq!(a.observables(), b.observables());
+    }
     if !grainflow_core::sim::wide_isa() {
         eprintln!("no AVX-512 on this CPU: both runs used the baseline pair pass");
     }
