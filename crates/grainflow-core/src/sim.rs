@@ -1545,12 +1545,14 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
                 let ka = (k + PREFETCH_AHEAD).min(jv.len() - 1);
                 // SAFETY: ka < jv.len() = rev_pos.len(); a prefetch of an address inside
-                // the arrays (a slot of pairs, a particle of vel and omega) reads nothing.
+                // the arrays (a slot of pairs, a particle of the state) reads nothing.
                 unsafe {
                     let (sa, ja) = (*rev_pos.get_unchecked(ka), *jv.get_unchecked(ka));
                     _mm_prefetch::<_MM_HINT_T0>(pairs_ptr.0.add(sa as usize) as *const i8);
                     _mm_prefetch::<_MM_HINT_T0>(vel.as_ptr().add(ja as usize) as *const i8);
                     _mm_prefetch::<_MM_HINT_T0>(omega.as_ptr().add(ja as usize) as *const i8);
+                    _mm_prefetch::<_MM_HINT_T0>(pos.as_ptr().add(ja as usize) as *const i8);
+                    _mm_prefetch::<_MM_HINT_T0>(radius.as_ptr().add(ja as usize) as *const i8);
                 }
             }
             // SAFETY: bounds asserted above for the whole row.
