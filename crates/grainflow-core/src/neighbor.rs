@@ -231,6 +231,18 @@ impl Grid {
 /// pass prefetches (when [`NeighborList::prefetch_pays`]).
 pub const PREFETCH_AHEAD: usize = 24;
 
+/// Particles ahead of the current one whose reverse slots and state the gather pass
+/// prefetches (when [`NeighborList::stream_prefetch_pays`]).
+pub const GATHER_AHEAD: usize = 16;
+
+/// The gather's streamed bytes (all particles), in units of the L2 cache, above which it
+/// prefetches. Measured on a core with 2 MiB of L2 (`bench/scaling.py` beds, 1 thread):
+/// the prefetches cost 6 % of the gather at 1e3 particles (0.3 MB), between nothing and
+/// 3 % at the 80k benchmark bed (34 MB) and at 1e5 (34 MB), and saved 17 % at 1e6
+/// (340 MB, from memory). The threshold (64 MiB here) leaves them off up to about 2e5
+/// particles.
+pub const STREAM_PREFETCH_L2: f64 = 32.0;
+
 /// The reach-ahead window, in units of the core's L2 cache, above which the pair pass
 /// prefetches. Measured on a core with 2 MiB of L2 (the `bench/scaling.py` beds, 1
 /// thread): prefetching cost 5 % of the pair pass at 1e5 particles (window 1.8 MB) and
@@ -306,6 +318,16 @@ impl NeighborList {
         // x, v, omega, R of a partner and its reverse slots (PairData)
         let per_particle = 80.0 + pairs_per * std::mem::size_of::<PairData>() as f64;
         self.mean_reach_ahead * per_particle > PREFETCH_WINDOW_L2 * l2_bytes()
+    }
+
+    /// Whether the gather pass should prefetch the reverse slots and the state
+    /// [`GATHER_AHEAD`] particles ahead: when the bytes it streams per step (about 200 per
+    /// particle and 48 per reverse slot) exceed [`STREAM_PREFETCH_L2`] times the L2
+    /// cache ([`l2_bytes`]).
+    pub fn stream_prefetch_pays(&self) -> bool {
+        let n = self.row_start.len().saturating_sub(1) as f64;
+        let bytes = 200.0 * n + self.j.len() as f64 * std::mem::size_of::<PairData>() as f64;
+        bytes > STREAM_PREFETCH_L2 * l2_bytes()
     }
 
     /// Sort the particles by cell and rebuild the list, carrying history over.

@@ -3,7 +3,7 @@ use crate::config::{EngineConfig, NormalKind, RollingKind, TangentialKind, Twist
 use crate::contact::{self, PairLaw};
 use crate::domain::Domain;
 use crate::error::{check_finite, check_nonneg, check_positive, Error, Result};
-use crate::neighbor::{NeighborList, PairData, PREFETCH_AHEAD};
+use crate::neighbor::{NeighborList, PairData, GATHER_AHEAD, PREFETCH_AHEAD};
 use crate::state::{mass_inertia, ParticleSet};
 use crate::vec3::*;
 use crate::wall::{Motion, PlaneWall};
@@ -117,7 +117,8 @@ pub struct Engine {
     /// part of the state (the variants give the same bits).
     #[serde(skip)]
     pub baseline_only: bool,
-    /// Prefetch in the pair pass: `None` where [`NeighborList::prefetch_pays`], or
+    /// Prefetch in the pair pass and the gather: `None` where
+    /// [`NeighborList::prefetch_pays`] and [`NeighborList::stream_prefetch_pays`], or
     /// forced on or off, for comparisons; not part of the state (the same bits either
     /// way).
     #[serde(skip)]
@@ -1106,6 +1107,9 @@ impl Engine {
             self.wall_dirty = vec![true; n * wstride];
         }
         let wdirty = &mut self.wall_dirty;
+        let stream_prefetch = self.prefetch.unwrap_or_else(|| nl.stream_prefetch_pays());
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = stream_prefetch;
         let wpart = &mut self.wall_partial;
         let (bad, disp2) = p
             .force
@@ -1147,6 +1151,26 @@ impl Engine {
                         let (vi, wi) = (vc[k], wc[k]);
                         // the pair pass left the sums over i's own row in force/torque
                         let (mut f, mut cs) = (fo[k], to[k]);
+                        #[cfg(target_arch = "x86_64")]
+                        if stream_prefetch {
+                            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                            let ka = (k + GATHER_AHEAD).min(len - 1);
+                            let sa = rev_start[ka] as usize;
+                            let sp = nl.pairs.as_ptr().wrapping_add(sa) as *const i8;
+                            // SAFETY: prefetches only (of addresses in or just past the
+                            // arrays: a prefetch never faults and reads nothing)
+                            unsafe {
+                                // the particle's first four reverse slots (192 B)
+                                for off in [0, 64, 128] {
+                                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
+                                }
+                                _mm_prefetch::<_MM_HINT_T0>(fo.as_ptr().add(ka) as *const i8);
+                                _mm_prefetch::<_MM_HINT_T0>(to.as_ptr().add(ka) as *const i8);
+                                _mm_prefetch::<_MM_HINT_T0>(pc.as_ptr().add(ka) as *const i8);
+                                _mm_prefetch::<_MM_HINT_T0>(vc.as_ptr().add(ka) as *const i8);
+                                _mm_prefetch::<_MM_HINT_T0>(wc.as_ptr().add(ka) as *const i8);
+                            }
+                        }
                         let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
                         // pair forces are stored in reverse-index order: a sequential read
                         for pd in &nl.pairs[rev] {
