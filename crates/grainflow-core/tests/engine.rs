@@ -325,6 +325,15 @@ fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
     };
     let (a, most) = run(true, false);
     assert!(most > 500, "too few contacts: {most}");
+    // left to itself, a bed this small (512 particles) prefetches in neither pass, and
+    // the L2 size read from the system is plausible
+    let l2 = grainflow_core::neighbor::l2_bytes();
+    assert!(
+        (64.0 * 1024.0..=1024.0 * 1024.0 * 1024.0).contains(&l2),
+        "L2 {l2} B"
+    );
+    assert!(!a.nlist.prefetch_pays() && !a.nlist.stream_prefetch_pays());
+    assert!(a.nlist.mean_reach_ahead > 0.0);
     for (b, _) in [run(false, false), run(false, true), run(true, true)] {
         assert_eq!(a.particles.pos, b.particles.pos);
         assert_eq!(a.particles.vel, b.particles.vel);
