@@ -246,8 +246,8 @@ pub const STREAM_PREFETCH_L2: f64 = 32.0;
 /// The reach-ahead window, in units of the core's L2 cache, above which the pair pass
 /// prefetches. Measured on a core with 2 MiB of L2 (the `bench/scaling.py` beds, 1
 /// thread): prefetching cost 5 % of the pair pass at 1e5 particles (window 1.8 MB) and
-/// the 80k benchmark bed (0.7 MB), and saved 9 % at 3e5 (5.3 MB) and 15 % at 1e6
-/// (17.6 MB).
+/// 3 to 6 % on the 80k benchmark bed (0.7 MB), and saved 4 to 9 % at 3e5 (5.3 MB) and
+/// 15 % at 1e6 (17.6 MB).
 pub const PREFETCH_WINDOW_L2: f64 = 1.5;
 
 /// Size of this machine's L2 (data or unified) cache in bytes, as Linux reports it for
@@ -316,7 +316,8 @@ impl NeighborList {
         }
         let pairs_per = self.j.len() as f64 / n as f64;
         // x, v, omega, R of a partner and its reverse slots (PairData)
-        let per_particle = 80.0 + pairs_per * std::mem::size_of::<PairData>() as f64;
+        let state = 3 * std::mem::size_of::<V3>() + std::mem::size_of::<f64>();
+        let per_particle = state as f64 + pairs_per * std::mem::size_of::<PairData>() as f64;
         self.mean_reach_ahead * per_particle > PREFETCH_WINDOW_L2 * l2_bytes()
     }
 
