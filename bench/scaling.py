@@ -155,6 +155,8 @@ def main() -> None:
                 "ps": sim.n * steps / t,
                 "ns_per_ps": t / (sim.n * steps) * 1e9,
                 "bytes_per_particle": sim.engine.memory_bytes / sim.n,
+                "memory": sim.engine.memory_breakdown(),
+                "list_pairs_per_particle": sim.engine.list_pairs / sim.n,
                 "contacts_per_particle": 2 * o["contact_count"] / sim.n,
                 "h5_frame_s": t_h5,
                 "peers": peer_ps,
@@ -171,6 +173,24 @@ def main() -> None:
             f"H5MD frame {r['h5_frame_s']:.3f} s  {ratios}",
             flush=True,
         )
+    # where the bytes of the largest bed go: per particle, and per listed pair for the
+    # arrays that scale with the list
+    big = rows[-1]
+    per_pair = big["list_pairs_per_particle"]
+    print(
+        f"memory at N={big['n']}: {big['bytes_per_particle']:.0f} B/particle, "
+        f"{per_pair:.2f} listed pairs and {big['contacts_per_particle']:.2f} contacts "
+        "per particle:"
+    )
+    pair_arrays = {
+        "nlist." + k
+        for k in ("j", "pairs", "hist", "reduced", "shift", "rev_pos", "touched", "rev_pair")
+    } | {"nlist.roll_hist", "nlist.couples", "nlist.frac_hist"}
+    for name, b in sorted(big["memory"].items(), key=lambda kv: -kv[1]):
+        if b:
+            per_p = b / big["n"]
+            note = f"  ({per_p / per_pair:.1f} B per listed pair)" if name in pair_arrays else ""
+            print(f"  {name:<18s} {per_p:7.1f} B/particle{note}")
     costs = np.array([r["ns_per_ps"] for r in rows])
     print(f"cost spread (max/min - 1): {costs.max() / costs.min() - 1:.1%}")
     import matplotlib

@@ -191,6 +191,10 @@ class Engine:
     def memory_bytes(self) -> int:
         """Bytes held by the engine's arrays (particles, list, contact history, scratch)."""
 
+    def memory_breakdown(self) -> dict[str, int]:
+        """Bytes held by each engine array (by capacity), keyed by array name
+        (``pos``, ``nlist.hist``, ``wall_hist``, ...); the values sum to ``memory_bytes``."""
+
     @property
     def list_pairs(self) -> int:
         """Pairs in the Verlet list (touching or within the skin), each counted once."""

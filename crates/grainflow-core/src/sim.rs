@@ -99,9 +99,6 @@ pub struct Engine {
     /// Per particle: sum of the rolling/twisting couples over its own row (scratch).
     #[serde(skip)]
     row_couple: Vec<V3>,
-    /// Scratch stand-ins for unused wall/couple arrays in the gather pass.
-    #[serde(skip)]
-    scratch: (Vec<Hist>, Vec<V3>, Vec<Hist>, Vec<Vec<f64>>),
     /// Per gather chunk and wall: minus the sum of the wall forces on the chunk's
     /// particles, added up in chunk order into the wall's force (scratch).
     #[serde(skip)]
@@ -113,8 +110,8 @@ pub struct Engine {
     /// (after a restore); the next gather pass checks and clears (scratch, not state).
     #[serde(skip)]
     wall_dirty: Vec<bool>,
-    /// Use only the baseline pair pass (not the AVX-512 variant), for comparisons; not
-    /// part of the state (the variants give the same bits).
+    /// Use only the baseline pair and gather passes (not the AVX-512 variants), for
+    /// comparisons; not part of the state (the variants give the same bits).
     #[serde(skip)]
     pub baseline_only: bool,
     /// Prefetch in the pair pass and the gather: `None` where
@@ -283,7 +280,6 @@ impl Engine {
             pool: None,
             timers: [0.0; 6],
             row_couple: Vec::new(),
-            scratch: Default::default(),
             wall_partial: Vec::new(),
             wall_dirty: Vec::new(),
             baseline_only: false,
@@ -473,41 +469,58 @@ impl Engine {
     }
 
     /// Bytes held by the engine's arrays (particles, neighbour list with contact
-    /// history, wall histories, scratch), by capacity.
+    /// history, wall histories, scratch), by capacity: the sum of
+    /// [`Engine::memory_breakdown`].
     pub fn memory_bytes(&self) -> usize {
+        self.memory_breakdown().iter().map(|(_, b)| b).sum()
+    }
+
+    /// Bytes held by each of the engine's arrays, by capacity, named as the fields
+    /// (`pos`, `nlist.hist`, `wall_hist`, ...). Arrays a run does not use hold none.
+    pub fn memory_breakdown(&self) -> Vec<(&'static str, usize)> {
         fn b<T>(v: &Vec<T>) -> usize {
             v.capacity() * std::mem::size_of::<T>()
         }
         let p = &self.particles;
         let nl = &self.nlist;
-        b(&p.id)
-            + b(&p.pos)
-            + b(&p.vel)
-            + b(&p.omega)
-            + b(&p.force)
-            + b(&p.torque)
-            + b(&p.radius)
-            + b(&p.mass)
-            + b(&p.inv_mass)
-            + b(&p.inertia)
-            + b(&p.inv_inertia)
-            + b(&p.material)
-            + b(&p.frozen)
-            + b(&p.image)
-            + b(&nl.row_start)
-            + b(&nl.j)
-            + b(&nl.pairs)
-            + b(&nl.hist)
-            + b(&nl.reduced)
-            + b(&nl.shift)
-            + b(&nl.rev_start)
-            + b(&nl.rev_pair)
-            + b(&nl.rev_pos)
-            + b(&nl.touched)
-            + b(&nl.ref_pos)
-            + b(&self.wall_hist)
-            + b(&self.wall_force)
-            + b(&self.wall_dirty)
+        let frac = |v: &Vec<Vec<f64>>| b(v) + v.iter().map(b).sum::<usize>();
+        vec![
+            ("id", b(&p.id)),
+            ("pos", b(&p.pos)),
+            ("vel", b(&p.vel)),
+            ("omega", b(&p.omega)),
+            ("force", b(&p.force)),
+            ("torque", b(&p.torque)),
+            ("radius", b(&p.radius)),
+            ("mass", b(&p.mass)),
+            ("inv_mass", b(&p.inv_mass)),
+            ("inertia", b(&p.inertia)),
+            ("inv_inertia", b(&p.inv_inertia)),
+            ("material", b(&p.material)),
+            ("frozen", b(&p.frozen)),
+            ("image", b(&p.image)),
+            ("nlist.row_start", b(&nl.row_start)),
+            ("nlist.j", b(&nl.j)),
+            ("nlist.pairs", b(&nl.pairs)),
+            ("nlist.hist", b(&nl.hist)),
+            ("nlist.reduced", b(&nl.reduced)),
+            ("nlist.shift", b(&nl.shift)),
+            ("nlist.rev_start", b(&nl.rev_start)),
+            ("nlist.rev_pair", b(&nl.rev_pair)),
+            ("nlist.rev_pos", b(&nl.rev_pos)),
+            ("nlist.touched", b(&nl.touched)),
+            ("nlist.ref_pos", b(&nl.ref_pos)),
+            ("nlist.roll_hist", b(&nl.roll_hist)),
+            ("nlist.couples", b(&nl.couples)),
+            ("nlist.frac_hist", frac(&nl.frac_hist)),
+            ("row_couple", b(&self.row_couple)),
+            ("wall_hist", b(&self.wall_hist)),
+            ("wall_force", b(&self.wall_force)),
+            ("wall_dirty", b(&self.wall_dirty)),
+            ("wall_roll_hist", b(&self.wall_roll_hist)),
+            ("wall_frac", frac(&self.wall_frac)),
+            ("wall_partial", b(&self.wall_partial)),
+        ]
     }
 
     /// Slot indices ordered by particle id (the order arrays are shown to users).
@@ -1052,285 +1065,121 @@ impl Engine {
     /// largest squared displacement since the list build after that drift.
     fn gather_forces(&mut self, update_history: bool, kick: Option<(f64, bool)>) -> (usize, f64) {
         let dt = if update_history { self.dt } else { 0.0 };
-        let dt_full = self.dt;
         let n = self.particles.len();
-        let table = &self.table;
-        let nm = self.n_mat;
         let nw = self.walls.len();
-        let walls = &self.walls;
-        let g = self.gravity;
-        let gb = self.gamma_b;
-        let nl = &self.nlist;
-        let p = &mut self.particles;
-        let (radius, mass, inertia, material) = (&p.radius, &p.mass, &p.inertia, &p.material);
-        let refp = &nl.ref_pos;
-        let have_ref = refp.len() == p.pos.len();
-        let (inv_mass, inv_inertia) = (&p.inv_mass, &p.inv_inertia);
         let wstride = nw.max(1);
-        // arrays that a run without walls or couples does not use still have to zip:
-        // persistent scratch stands in for them (no allocation per step)
+        let nl = &self.nlist;
         let with_couples = nl.with_couples;
-        let reach = nl.reach;
-        let row_couple = &self.row_couple;
-        let sh = &mut self.scratch;
-        sh.0.resize(if nw == 0 { n } else { 0 }, [0.0; 4]);
-        sh.1.resize(if nw == 0 { n } else { 0 }, [0.0; 3]);
-        sh.2.resize(
-            if with_couples && nw > 0 {
-                0
-            } else {
-                n * wstride
-            },
-            [0.0; 4],
-        );
-        let (wh, wf) = if nw == 0 {
-            (&mut sh.0[..], &mut sh.1[..])
-        } else {
-            (&mut self.wall_hist[..], &mut self.wall_force[..])
-        };
-        let wrh = if with_couples && nw > 0 {
-            &mut self.wall_roll_hist[..]
-        } else {
-            &mut sh.2[..]
-        };
         let with_frac = !self.wall_frac.is_empty();
-        sh.3.resize(if with_frac { 0 } else { n * wstride }, Vec::new());
-        let wfrac = if with_frac {
-            &mut self.wall_frac[..]
-        } else {
-            &mut sh.3[..]
-        };
-        let (frac_b, frac_scale) = (&self.frac_b[..], self.frac_scale);
         self.wall_partial
             .resize(n.div_ceil(CHUNK) * wstride, [0.0; 3]);
         if self.wall_dirty.len() != n * wstride {
             self.wall_dirty = vec![true; n * wstride];
         }
-        let wdirty = &mut self.wall_dirty;
-        let stream_prefetch = self.prefetch.unwrap_or_else(|| nl.stream_prefetch_pays());
+        let p = &mut self.particles;
+        let refp = &nl.ref_pos;
+        let have_ref = refp.len() == p.pos.len();
+        let ctx = GatherCtx {
+            dt,
+            dt_full: self.dt,
+            update_history,
+            kick,
+            table: &self.table,
+            nm: self.n_mat,
+            walls: &self.walls,
+            g: self.gravity,
+            gb: self.gamma_b,
+            radius: &p.radius,
+            mass: &p.mass,
+            inertia: &p.inertia,
+            material: &p.material,
+            inv_mass: &p.inv_mass,
+            inv_inertia: &p.inv_inertia,
+            refp: if have_ref { &refp[..] } else { &refp[..0] },
+            wstride,
+            with_couples,
+            with_frac,
+            reach: nl.reach,
+            row_couple: &self.row_couple,
+            frac_b: &self.frac_b,
+            frac_scale: self.frac_scale,
+            stream_prefetch: self.prefetch.unwrap_or_else(|| nl.stream_prefetch_pays()),
+            pairs: &nl.pairs,
+            rev_start: &nl.rev_start,
+            rev_pair: &nl.rev_pair,
+            couples: &nl.couples,
+        };
+        // arrays a run does not use (walls, couples, fractional memory) are empty and
+        // their chunks are empty slices: the loop only touches them where they exist
+        let wall_len = if nw == 0 { 0 } else { n * nw };
+        assert!(self.wall_hist.len() == wall_len && self.wall_force.len() == wall_len);
+        assert!(self.wall_dirty.len() == n * wstride);
+        let wroll = with_couples && nw > 0;
+        assert!(!wroll || self.wall_roll_hist.len() == wall_len);
+        assert!(!with_frac || self.wall_frac.len() == wall_len);
+        assert!(p.force.len() == n && p.torque.len() == n && p.vel.len() == n);
+        assert!(p.pos.len() == n && p.omega.len() == n && nl.rev_start.len() == n + 1);
+        let parts = GatherParts {
+            force: Shared(p.force.as_mut_ptr()),
+            torque: Shared(p.torque.as_mut_ptr()),
+            pos: Shared(p.pos.as_mut_ptr()),
+            vel: Shared(p.vel.as_mut_ptr()),
+            omega: Shared(p.omega.as_mut_ptr()),
+            wall_hist: Shared(self.wall_hist.as_mut_ptr()),
+            wall_force: Shared(self.wall_force.as_mut_ptr()),
+            wall_roll: Shared(self.wall_roll_hist.as_mut_ptr()),
+            wall_frac: Shared(self.wall_frac.as_mut_ptr()),
+            wall_partial: Shared(self.wall_partial.as_mut_ptr()),
+            wall_dirty: Shared(self.wall_dirty.as_mut_ptr()),
+        };
+        let wide = !self.baseline_only && wide_isa();
+        #[cfg(target_arch = "x86_64")]
+        let f: GatherChunkFn = if wide {
+            gather_chunk_wide
+        } else {
+            gather_chunk_base
+        };
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = stream_prefetch;
-        let wpart = &mut self.wall_partial;
-        let (bad, disp2) = p
-            .force
-            .par_chunks_mut(CHUNK)
-            .zip(p.pos.par_chunks_mut(CHUNK))
-            .zip(p.torque.par_chunks_mut(CHUNK))
-            .zip(wh.par_chunks_mut(CHUNK * wstride))
-            .zip(wf.par_chunks_mut(CHUNK * wstride))
-            .zip(p.vel.par_chunks_mut(CHUNK))
-            .zip(p.omega.par_chunks_mut(CHUNK))
-            .zip(wrh.par_chunks_mut(CHUNK * wstride))
-            .zip(wfrac.par_chunks_mut(CHUNK * wstride))
-            .zip(wpart.par_chunks_mut(wstride))
-            .zip(wdirty.par_chunks_mut(CHUNK * wstride))
-            .enumerate()
-            .map(
-                |(c, ((((((((((fo, pc), to), whc), wfc), vc), wc), wrc), wfr), wp), wd))| {
-                    wp.fill([0.0; 3]);
-                    let o = c * CHUNK;
-                    let len = fo.len();
-                    // chunk-local views of exact length: the compiler can then drop the
-                    // bounds checks of the loop below
-                    let (pc, to) = (&mut pc[..len], &mut to[..len]);
-                    let (vc, wc) = (&mut vc[..len], &mut wc[..len]);
-                    let (radius, mass) = (&radius[o..o + len], &mass[o..o + len]);
-                    let (inertia, material) = (&inertia[o..o + len], &material[o..o + len]);
-                    let inv_mass = &inv_mass[o..o + len];
-                    let inv_inertia = &inv_inertia[o..o + len];
-                    let rev_start = &nl.rev_start[o..o + len + 1];
-                    let refp = if have_ref {
-                        &refp[o..o + len]
-                    } else {
-                        &refp[..0]
+        let f: GatherChunkFn = {
+            let _ = wide;
+            gather_chunk_base
+        };
+        let (ctx, parts) = (&ctx, &parts);
+        let (bad, disp2) = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let (o, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let (wo, we) = (o * wstride, e * wstride);
+                let (wa, wb) = if nw == 0 { (0, 0) } else { (wo, we) };
+                // SAFETY: chunk c alone owns particles o..e and their wall slots, all
+                // within the arrays (asserted above; the unused arrays get empty
+                // ranges); `f` is the wide variant only where `wide_isa` found the CPU
+                // has it.
+                unsafe {
+                    let ch = GatherChunk {
+                        fo: parts.force.range(o, e),
+                        pc: parts.pos.range(o, e),
+                        to: parts.torque.range(o, e),
+                        vc: parts.vel.range(o, e),
+                        wc: parts.omega.range(o, e),
+                        whc: parts.wall_hist.range(wa, wb),
+                        wfc: parts.wall_force.range(wa, wb),
+                        wrc: if wroll {
+                            parts.wall_roll.range(wa, wb)
+                        } else {
+                            &mut []
+                        },
+                        wfr: if with_frac {
+                            parts.wall_frac.range(wa, wb)
+                        } else {
+                            &mut []
+                        },
+                        wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
+                        wd: parts.wall_dirty.range(wo, we),
                     };
-                    let mut bad = usize::MAX;
-                    let mut m2: f64 = 0.0;
-                    for k in 0..len {
-                        let i = o + k;
-                        let (vi, wi) = (vc[k], wc[k]);
-                        // the pair pass left the sums over i's own row in force/torque
-                        let (mut f, mut cs) = (fo[k], to[k]);
-                        #[cfg(target_arch = "x86_64")]
-                        if stream_prefetch {
-                            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-                            let ka = (k + GATHER_AHEAD).min(len - 1);
-                            let sa = rev_start[ka] as usize;
-                            let sp = nl.pairs.as_ptr().wrapping_add(sa) as *const i8;
-                            // SAFETY: prefetches only (of addresses in or just past the
-                            // arrays: a prefetch never faults and reads nothing)
-                            unsafe {
-                                // the particle's first four reverse slots (192 B)
-                                for off in [0, 64, 128] {
-                                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
-                                }
-                                _mm_prefetch::<_MM_HINT_T0>(fo.as_ptr().add(ka) as *const i8);
-                                _mm_prefetch::<_MM_HINT_T0>(to.as_ptr().add(ka) as *const i8);
-                                _mm_prefetch::<_MM_HINT_T0>(pc.as_ptr().add(ka) as *const i8);
-                                _mm_prefetch::<_MM_HINT_T0>(vc.as_ptr().add(ka) as *const i8);
-                                _mm_prefetch::<_MM_HINT_T0>(wc.as_ptr().add(ka) as *const i8);
-                            }
-                        }
-                        let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
-                        // pair forces are stored in reverse-index order: a sequential read
-                        for pd in &nl.pairs[rev] {
-                            f = sub(f, pd.force);
-                            cs = add(cs, pd.cross);
-                        }
-                        let ri = radius[k];
-                        let mut t = scale(cs, -ri);
-                        if with_couples {
-                            t = add(t, row_couple[i]);
-                            let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
-                            for &q in &nl.rev_pair[rev] {
-                                t = sub(t, nl.couples[q as usize]);
-                            }
-                        }
-                        // walls
-                        for (w, wall) in walls.iter().enumerate() {
-                            let slot = k * wstride + w;
-                            let dist = wall.distance(pc[k]);
-                            let delta = ri - dist;
-                            let nrm = wall.normal;
-                            let law_at = |m: u32| &table[m as usize * nm + wall.material as usize];
-                            if delta <= 0.0 {
-                                let mut fw = [0.0; 3];
-                                let mut flag = 0.0;
-                                if reach > 0.0 && -delta < reach {
-                                    let law = law_at(material[k]);
-                                    let (fa, holds) =
-                                        contact::apart(law, delta, ri, whc[slot][3] > 0.0);
-                                    fw = scale(nrm, -fa);
-                                    flag = if holds { 1.0 } else { 0.0 };
-                                }
-                                if !wd[slot] && flag == 0.0 && fw.iter().all(|x| x.to_bits() == 0) {
-                                    // apart and clean, and stays so: every slot is zero
-                                    // already (and wp[w] - (+0) = wp[w]); the sum keeps
-                                    // its add of zeros, for the same bits
-                                    f = add(f, fw);
-                                    continue;
-                                }
-                                wd[slot] = flag != 0.0 || fw != [0.0; 3];
-                                // apart: most particles stay so, write only on a change
-                                // (saves dirtying the cache lines)
-                                let hw = [0.0, 0.0, 0.0, flag];
-                                if whc[slot] != hw {
-                                    whc[slot] = hw;
-                                }
-                                if with_frac {
-                                    wfr[slot].clear();
-                                }
-                                if wfc[slot] != fw {
-                                    wfc[slot] = fw;
-                                }
-                                f = add(f, fw);
-                                wp[w] = sub(wp[w], fw);
-                                if with_couples {
-                                    wrc[slot] = [0.0; 4];
-                                }
-                                continue;
-                            }
-                            wd[slot] = true;
-                            let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
-                            let law = law_at(material[k]);
-                            let mut h = whc[slot];
-                            let mut cf = contact::evaluate(
-                                law,
-                                delta,
-                                nrm,
-                                vrel,
-                                mass[k],
-                                ri,
-                                &mut h,
-                                dt,
-                                {
-                                    if with_frac {
-                                        let d = contact::fractional_derivative(
-                                            frac_b, frac_scale, &wfr[slot], delta,
-                                        );
-                                        if update_history {
-                                            contact::fractional_push(
-                                                &mut wfr[slot],
-                                                delta,
-                                                frac_b.len(),
-                                            );
-                                        }
-                                        d
-                                    } else {
-                                        0.0
-                                    }
-                                },
-                            );
-                            if reach > 0.0 {
-                                let (fa, holds) = contact::attraction(law, 0.0, ri, true);
-                                cf.fn_mag -= fa;
-                                if holds {
-                                    h[3] = 1.0;
-                                }
-                            }
-                            if update_history {
-                                whc[slot] = h;
-                            }
-                            let fw = add(scale(nrm, cf.fn_mag), cf.ft);
-                            wfc[slot] = fw;
-                            f = add(f, fw);
-                            wp[w] = sub(wp[w], fw);
-                            t = sub(t, scale(cross(nrm, cf.ft), ri));
-                            if with_couples {
-                                let mut hr = wrc[slot];
-                                t = add(
-                                    t,
-                                    contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt),
-                                );
-                                if update_history {
-                                    wrc[slot] = hr;
-                                }
-                            }
-                        }
-                        // body forces
-                        let m = mass[k];
-                        f = add(f, scale(g, m));
-                        if gb > 0.0 {
-                            f = sub(f, scale(vi, gb * m));
-                            t = sub(t, scale(wi, gb * inertia[k]));
-                        }
-                        fo[k] = f;
-                        to[k] = t;
-                        if let Some((half, open)) = kick {
-                            let (im, ii) = (inv_mass[k], inv_inertia[k]);
-                            // worked on in registers and stored once: a store of single
-                            // components read back as a pair stalls (no store forwarding)
-                            let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
-                            for a in 0..3 {
-                                v[a] += half * f[a] * im;
-                                w[a] += half * t[a] * ii;
-                            }
-                            // one test for nine numbers: a sum of finite numbers is finite
-                            // (unless it overflows, which is as bad); summed as a tree,
-                            // a shorter chain of dependent adds
-                            let sum = ((v[0] + v[1]) + (v[2] + w[0]))
-                                + ((w[1] + w[2]) + (x[0] + x[1]))
-                                + x[2];
-                            if bad == usize::MAX && !sum.is_finite() {
-                                bad = i;
-                            }
-                            if open {
-                                // the next step's opening half kick and drift
-                                open_step(&mut x, &mut v, &mut w, f, t, im, ii, half, dt_full);
-                                if have_ref {
-                                    // max that skips NaN, as f64::max (a NaN is caught above)
-                                    let d2 = norm2(sub(x, refp[k]));
-                                    if d2 > m2 {
-                                        m2 = d2;
-                                    }
-                                }
-                            }
-                            (vc[k], wc[k], pc[k]) = (v, w, x);
-                        }
-                    }
-                    (bad, m2)
-                },
-            )
+                    f(ctx, c, ch)
+                }
+            })
             .reduce(|| (usize::MAX, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
         // force on each wall: the chunks' partial sums in chunk order (the chunking is
         // fixed, so the sum does not depend on the thread count)
@@ -1723,4 +1572,325 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             rc[i - first] = msum;
         }
     }
+}
+
+/// Read-only inputs of the gather pass ([`Engine::gather_forces`]).
+struct GatherCtx<'a> {
+    dt: f64,
+    dt_full: f64,
+    update_history: bool,
+    kick: Option<(f64, bool)>,
+    table: &'a [PairLaw],
+    nm: usize,
+    walls: &'a [PlaneWall],
+    g: V3,
+    gb: f64,
+    radius: &'a [f64],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    material: &'a [u32],
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    /// Positions at the list build, or empty before the first build.
+    refp: &'a [V3],
+    wstride: usize,
+    with_couples: bool,
+    with_frac: bool,
+    reach: f64,
+    row_couple: &'a [V3],
+    frac_b: &'a [f64],
+    frac_scale: f64,
+    /// Prefetch the particle [`GATHER_AHEAD`] slots ahead.
+    stream_prefetch: bool,
+    pairs: &'a [PairData],
+    rev_start: &'a [u32],
+    rev_pair: &'a [u32],
+    couples: &'a [V3],
+}
+
+/// The arrays the gather pass writes, split into chunks by [`Shared::range`].
+struct GatherParts {
+    force: Shared<V3>,
+    torque: Shared<V3>,
+    pos: Shared<V3>,
+    vel: Shared<V3>,
+    omega: Shared<V3>,
+    wall_hist: Shared<Hist>,
+    wall_force: Shared<V3>,
+    wall_roll: Shared<Hist>,
+    wall_frac: Shared<Vec<f64>>,
+    wall_partial: Shared<V3>,
+    wall_dirty: Shared<bool>,
+}
+
+/// One chunk's slices of the arrays the gather pass writes: the particles' force,
+/// position, torque, velocity and spin; per particle and wall the history, force,
+/// rolling history, fractional memory and dirty flag (empty where unused); the chunk's
+/// partial sums of the wall forces.
+struct GatherChunk<'a> {
+    fo: &'a mut [V3],
+    pc: &'a mut [V3],
+    to: &'a mut [V3],
+    vc: &'a mut [V3],
+    wc: &'a mut [V3],
+    whc: &'a mut [Hist],
+    wfc: &'a mut [V3],
+    wrc: &'a mut [Hist],
+    wfr: &'a mut [Vec<f64>],
+    wp: &'a mut [V3],
+    wd: &'a mut [bool],
+}
+
+/// A compiled variant of [`gather_chunk`] (see [`PairChunkFn`]); returns the first
+/// non-finite slot (or `usize::MAX`) and the largest squared displacement.
+type GatherChunkFn = unsafe fn(&GatherCtx<'_>, usize, GatherChunk<'_>) -> (usize, f64);
+
+/// [`gather_chunk`] for the baseline instruction set.
+fn gather_chunk_base(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f64) {
+    gather_chunk(ctx, c, ch)
+}
+
+/// [`gather_chunk`] compiled for AVX-512 (see [`wide_isa`]): the same scalar code with
+/// more registers, bit-identical.
+///
+/// # Safety
+/// Only where [`wide_isa`] is true.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl")]
+unsafe fn gather_chunk_wide(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f64) {
+    gather_chunk(ctx, c, ch)
+}
+
+/// The gather pass over chunk `c` (particles `c * CHUNK..`): each particle's row sum
+/// minus its reverse pair forces, its walls, gravity and background damping, in this
+/// order; then the closing half kick and, with `kick = Some((_, true))`, the next
+/// opening kick and drift. Inlined into each instruction-set variant.
+#[inline(always)]
+fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f64) {
+    let GatherCtx {
+        dt,
+        dt_full,
+        update_history,
+        kick,
+        table,
+        nm,
+        walls,
+        g,
+        gb,
+        radius,
+        mass,
+        inertia,
+        material,
+        inv_mass,
+        inv_inertia,
+        refp,
+        wstride,
+        with_couples,
+        with_frac,
+        reach,
+        row_couple,
+        frac_b,
+        frac_scale,
+        stream_prefetch,
+        pairs,
+        rev_start,
+        rev_pair,
+        couples,
+    } = *ctx;
+    let have_ref = !refp.is_empty();
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = stream_prefetch;
+    let GatherChunk {
+        fo,
+        pc,
+        to,
+        vc,
+        wc,
+        whc,
+        wfc,
+        wrc,
+        wfr,
+        wp,
+        wd,
+    } = ch;
+    wp.fill([0.0; 3]);
+    let o = c * CHUNK;
+    let len = fo.len();
+    // chunk-local views of exact length: the compiler can then drop the
+    // bounds checks of the loop below
+    let (pc, to) = (&mut pc[..len], &mut to[..len]);
+    let (vc, wc) = (&mut vc[..len], &mut wc[..len]);
+    let (radius, mass) = (&radius[o..o + len], &mass[o..o + len]);
+    let (inertia, material) = (&inertia[o..o + len], &material[o..o + len]);
+    let inv_mass = &inv_mass[o..o + len];
+    let inv_inertia = &inv_inertia[o..o + len];
+    let rev_start = &rev_start[o..o + len + 1];
+    let refp = if have_ref {
+        &refp[o..o + len]
+    } else {
+        &refp[..0]
+    };
+    let mut bad = usize::MAX;
+    let mut m2: f64 = 0.0;
+    for k in 0..len {
+        let i = o + k;
+        let (vi, wi) = (vc[k], wc[k]);
+        // the pair pass left the sums over i's own row in force/torque
+        let (mut f, mut cs) = (fo[k], to[k]);
+        #[cfg(target_arch = "x86_64")]
+        if stream_prefetch {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let ka = (k + GATHER_AHEAD).min(len - 1);
+            let sa = rev_start[ka] as usize;
+            let sp = pairs.as_ptr().wrapping_add(sa) as *const i8;
+            // SAFETY: prefetches only (of addresses in or just past the
+            // arrays: a prefetch never faults and reads nothing)
+            unsafe {
+                // the particle's first four reverse slots (192 B)
+                for off in [0, 64, 128] {
+                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
+                }
+                _mm_prefetch::<_MM_HINT_T0>(fo.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(to.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(pc.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(vc.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(wc.as_ptr().add(ka) as *const i8);
+            }
+        }
+        let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
+        // pair forces are stored in reverse-index order: a sequential read
+        for pd in &pairs[rev] {
+            f = sub(f, pd.force);
+            cs = add(cs, pd.cross);
+        }
+        let ri = radius[k];
+        let mut t = scale(cs, -ri);
+        if with_couples {
+            t = add(t, row_couple[i]);
+            let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
+            for &q in &rev_pair[rev] {
+                t = sub(t, couples[q as usize]);
+            }
+        }
+        // walls
+        for (w, wall) in walls.iter().enumerate() {
+            let slot = k * wstride + w;
+            let dist = wall.distance(pc[k]);
+            let delta = ri - dist;
+            let nrm = wall.normal;
+            let law_at = |m: u32| &table[m as usize * nm + wall.material as usize];
+            if delta <= 0.0 {
+                let mut fw = [0.0; 3];
+                let mut flag = 0.0;
+                if reach > 0.0 && -delta < reach {
+                    let law = law_at(material[k]);
+                    let (fa, holds) = contact::apart(law, delta, ri, whc[slot][3] > 0.0);
+                    fw = scale(nrm, -fa);
+                    flag = if holds { 1.0 } else { 0.0 };
+                }
+                if !wd[slot] && flag == 0.0 && fw.iter().all(|x| x.to_bits() == 0) {
+                    // apart and clean, and stays so: every slot is zero
+                    // already (and wp[w] - (+0) = wp[w]); the sum keeps
+                    // its add of zeros, for the same bits
+                    f = add(f, fw);
+                    continue;
+                }
+                wd[slot] = flag != 0.0 || fw != [0.0; 3];
+                // apart: most particles stay so, write only on a change
+                // (saves dirtying the cache lines)
+                let hw = [0.0, 0.0, 0.0, flag];
+                if whc[slot] != hw {
+                    whc[slot] = hw;
+                }
+                if with_frac {
+                    wfr[slot].clear();
+                }
+                if wfc[slot] != fw {
+                    wfc[slot] = fw;
+                }
+                f = add(f, fw);
+                wp[w] = sub(wp[w], fw);
+                if with_couples {
+                    wrc[slot] = [0.0; 4];
+                }
+                continue;
+            }
+            wd[slot] = true;
+            let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
+            let law = law_at(material[k]);
+            let mut h = whc[slot];
+            let mut cf = contact::evaluate(law, delta, nrm, vrel, mass[k], ri, &mut h, dt, {
+                if with_frac {
+                    let d = contact::fractional_derivative(frac_b, frac_scale, &wfr[slot], delta);
+                    if update_history {
+                        contact::fractional_push(&mut wfr[slot], delta, frac_b.len());
+                    }
+                    d
+                } else {
+                    0.0
+                }
+            });
+            if reach > 0.0 {
+                let (fa, holds) = contact::attraction(law, 0.0, ri, true);
+                cf.fn_mag -= fa;
+                if holds {
+                    h[3] = 1.0;
+                }
+            }
+            if update_history {
+                whc[slot] = h;
+            }
+            let fw = add(scale(nrm, cf.fn_mag), cf.ft);
+            wfc[slot] = fw;
+            f = add(f, fw);
+            wp[w] = sub(wp[w], fw);
+            t = sub(t, scale(cross(nrm, cf.ft), ri));
+            if with_couples {
+                let mut hr = wrc[slot];
+                t = add(t, contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt));
+                if update_history {
+                    wrc[slot] = hr;
+                }
+            }
+        }
+        // body forces
+        let m = mass[k];
+        f = add(f, scale(g, m));
+        if gb > 0.0 {
+            f = sub(f, scale(vi, gb * m));
+            t = sub(t, scale(wi, gb * inertia[k]));
+        }
+        fo[k] = f;
+        to[k] = t;
+        if let Some((half, open)) = kick {
+            let (im, ii) = (inv_mass[k], inv_inertia[k]);
+            // worked on in registers and stored once: a store of single
+            // components read back as a pair stalls (no store forwarding)
+            let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
+            for a in 0..3 {
+                v[a] += half * f[a] * im;
+                w[a] += half * t[a] * ii;
+            }
+            // one test for nine numbers: a sum of finite numbers is finite
+            // (unless it overflows, which is as bad); summed as a tree,
+            // a shorter chain of dependent adds
+            let sum = ((v[0] + v[1]) + (v[2] + w[0])) + ((w[1] + w[2]) + (x[0] + x[1])) + x[2];
+            if bad == usize::MAX && !sum.is_finite() {
+                bad = i;
+            }
+            if open {
+                // the next step's opening half kick and drift
+                open_step(&mut x, &mut v, &mut w, f, t, im, ii, half, dt_full);
+                if have_ref {
+                    // max that skips NaN, as f64::max (a NaN is caught above)
+                    let d2 = norm2(sub(x, refp[k]));
+                    if d2 > m2 {
+                        m2 = d2;
+                    }
+                }
+            }
+            (vc[k], wc[k], pc[k]) = (v, w, x);
+        }
+    }
+    (bad, m2)
 }

@@ -273,14 +273,15 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
     assert_eq!(dts[0].1, dts[1].1);
 }
 
-/// The AVX-512 variant of the pair pass (`pair_chunk_wide`), and the pass with its
-/// prefetches forced on, give the same bits as the baseline pass: a dense polydisperse
+/// The AVX-512 variants of the pair and gather passes (`pair_chunk_wide`,
+/// `gather_chunk_wide`), and the passes with their prefetches forced on, give the same
+/// bits as the baseline passes: a dense polydisperse
 /// lattice on a floor under gravity (Hertz without relative damping + Mindlin, the
 /// LAMMPS gran/hertz/history model), stirred by random velocities, with many sticking
 /// and sliding contacts. On a CPU without AVX-512 the first two runs take the baseline
 /// pass (and the test says so).
 #[test]
-fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
+fn wide_passes_match_the_baseline_bit_for_bit() {
     let (m, a) = (8usize, 1.0e-3);
     let run = |baseline: bool, prefetch: bool| {
         let l = m as f64 * a;
@@ -342,7 +343,7 @@ fn wide_pair_pass_matches_the_baseline_bit_for_bit() {
         assert_eq!(a.observables(), b.observables());
     }
     if !grainflow_core::sim::wide_isa() {
-        eprintln!("no AVX-512 on this CPU: both runs used the baseline pair pass");
+        eprintln!("no AVX-512 on this CPU: both runs used the baseline passes");
     }
 }
 

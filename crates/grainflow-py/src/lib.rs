@@ -172,6 +172,16 @@ impl Engine {
         self.inner.memory_bytes()
     }
 
+    /// Bytes held by each of the engine's arrays (by capacity), keyed by array name;
+    /// the values sum to `memory_bytes`.
+    fn memory_breakdown<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new_bound(py);
+        for (k, v) in self.inner.memory_breakdown() {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
     /// Pairs in the Verlet list.
     #[getter]
     fn list_pairs(&self) -> usize {
