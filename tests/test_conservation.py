@@ -213,3 +213,22 @@ def test_sphere_on_incline_rolls_or_slides(angle: float, mu: float):
     else:
         expected = 9.81 * (np.sin(th) - mu * np.cos(th))
     assert acc == pytest.approx(expected, rel=0.01)
+
+
+def test_memory_breakdown_adds_up_to_the_reported_total():
+    """The per-array breakdown sums to ``memory_bytes``; the list arrays hold their
+    element size per listed pair (by capacity, so at least that), the particle arrays
+    per particle, and a run without walls or couples holds no wall or couple arrays."""
+    sim = dense_periodic(6, "hertz", "mindlin", friction=0.5)
+    sim.run_steps(20)
+    e = sim.engine
+    b = e.memory_breakdown()
+    assert sum(b.values()) == e.memory_bytes
+    n, pairs = sim.n, e.list_pairs
+    assert pairs > 2 * n  # a dense crystal: about 3 listed pairs per particle
+    for name, size in [("nlist.j", 4), ("nlist.pairs", 48), ("nlist.hist", 32)]:
+        assert size * pairs <= b[name] <= 2 * size * pairs, name
+    for name, size in [("pos", 24), ("vel", 24), ("radius", 8), ("id", 8)]:
+        assert size * n <= b[name] <= 2 * size * n, name
+    for name in ("wall_hist", "wall_force", "nlist.roll_hist", "nlist.couples", "wall_roll_hist"):
+        assert b[name] == 0, name
