@@ -218,7 +218,7 @@ def test_sphere_on_incline_rolls_or_slides(angle: float, mu: float):
 def test_memory_breakdown_adds_up_to_the_reported_total():
     """The per-array breakdown sums to ``memory_bytes``; the list arrays hold their
     element size per listed pair (by capacity, so at least that), the particle arrays
-    per particle, and a run without walls or couples holds no wall or couple arrays."""
+    per particle, and a run without walls or couples holds no wall or couple memory."""
     sim = dense_periodic(6, "hertz", "mindlin", friction=0.5)
     sim.run_steps(20)
     e = sim.engine
@@ -230,5 +230,22 @@ def test_memory_breakdown_adds_up_to_the_reported_total():
         assert size * pairs <= b[name] <= 2 * size * pairs, name
     for name, size in [("pos", 24), ("vel", 24), ("radius", 8), ("id", 8)]:
         assert size * n <= b[name] <= 2 * size * n, name
-    for name in ("wall_hist", "wall_force", "nlist.roll_hist", "nlist.couples", "wall_roll_hist"):
+    for name in ("nlist.roll_hist", "nlist.couples", "nlist.frac_hist"):
         assert b[name] == 0, name
+    # no walls: the sparse wall store holds only its (empty) per-chunk buffers
+    assert b["wall_contacts"] < 2 * n
+
+
+def test_wall_contacts_are_stored_for_touching_particles_only():
+    """The sparse wall store grows with the particles on the floor, not with N: after
+    the bed has settled, its bytes are those of the floor contacts' records (120 B
+    each, twice for the second buffer, with growth slack), far below the 57 B per
+    particle and wall of dense storage."""
+    sim = settling_bed(1)
+    sim.run_steps(16000)
+    c = sim.contacts()
+    on_floor = int(np.sum(c["j"] == -1))
+    assert on_floor > 20  # part of the bottom layer (196 sites) has come down
+    b = sim.engine.memory_breakdown()
+    assert b["wall_contacts"] <= 4 * 120 * on_floor + 64 * sim.n / 512 + 4096
+    assert b["wall_contacts"] < 0.5 * 57 * sim.n

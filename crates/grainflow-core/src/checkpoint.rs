@@ -6,7 +6,8 @@ use crate::sim::Engine;
 
 /// Magic header of checkpoint byte strings.
 /// Version 02: per-contact history of 4 slots, rolling and fractional histories.
-const MAGIC: &[u8; 8] = b"GFCKPT02";
+/// Version 03: wall contacts stored sparsely (`wall_contacts::WallContacts`).
+const MAGIC: &[u8; 8] = b"GFCKPT03";
 
 impl Engine {
     /// Serialise the whole state.

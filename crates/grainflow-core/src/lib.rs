@@ -21,6 +21,7 @@ pub mod sim;
 pub mod state;
 pub mod vec3;
 pub mod wall;
+pub mod wall_contacts;
 
 pub use config::EngineConfig;
 pub use error::{Error, Result};

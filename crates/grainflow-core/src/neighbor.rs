@@ -333,17 +333,9 @@ impl NeighborList {
 
     /// Sort the particles by cell and rebuild the list, carrying history over.
     ///
-    /// `extra` are per-particle arrays of `stride` entries (wall histories) permuted
-    /// together with the particles.
-    pub fn rebuild(
-        &mut self,
-        domain: &Domain,
-        p: &mut ParticleSet,
-        dimension: u32,
-        extra: &mut [&mut Vec<Hist>],
-        extra_frac: &mut Vec<Vec<f64>>,
-        stride: usize,
-    ) {
+    /// Returns the permutation applied to the particles (`perm[new] = old`), for the
+    /// per-particle data kept outside the list (the wall contacts).
+    pub fn rebuild(&mut self, domain: &Domain, p: &mut ParticleSet, dimension: u32) -> Vec<usize> {
         let n = p.len();
         // wrap into the box (positions are only wrapped here, between rebuilds they may
         // leave the box by up to half the skin)
@@ -384,29 +376,6 @@ impl NeighborList {
             }
         }
         p.permute(&perm);
-        if stride > 0 {
-            for ex in extra.iter_mut() {
-                if ex.is_empty() {
-                    continue;
-                }
-                let old = std::mem::take(&mut **ex);
-                let mut new = Vec::with_capacity(old.len());
-                for &k in &perm {
-                    new.extend_from_slice(&old[k * stride..(k + 1) * stride]);
-                }
-                **ex = new;
-            }
-            if !extra_frac.is_empty() {
-                let mut old = std::mem::take(extra_frac);
-                let mut new = Vec::with_capacity(old.len());
-                for &k in &perm {
-                    for s in 0..stride {
-                        new.push(std::mem::take(&mut old[k * stride + s]));
-                    }
-                }
-                *extra_frac = new;
-            }
-        }
         // candidate pairs per row (slots are now in cell order)
         let pos = &p.pos;
         let rad = &p.radius;
@@ -633,6 +602,7 @@ impl NeighborList {
         self.ref_pos = p.pos.clone();
         self.builds += 1;
         self.sync_derived();
+        perm
     }
 }
 

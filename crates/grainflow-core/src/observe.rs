@@ -112,11 +112,10 @@ impl Engine {
                 let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
                 ee += contact::elastic_energy(law, delta, reff, nl.hist[k]);
             }
-            let nw = self.walls.len();
             for (w, wall) in self.walls.iter().enumerate() {
                 let dist = wall.distance(p.pos[i]);
                 let delta = p.radius[i] - dist;
-                let f = self.wall_force[i * nw + w];
+                let f = self.wall_contacts.force(i, w);
                 if delta <= 0.0 {
                     // apart but pulled (bridge, van der Waals; zero otherwise): branch to
                     // the wall point
@@ -125,7 +124,8 @@ impl Engine {
                 }
                 wc += 1;
                 let law = &self.table[p.material[i] as usize * self.n_mat + wall.material as usize];
-                ee += contact::elastic_energy(law, delta, p.radius[i], self.wall_hist[i * nw + w]);
+                ee +=
+                    contact::elastic_energy(law, delta, p.radius[i], self.wall_contacts.hist(i, w));
                 add_dyad(&mut s, scale(wall.normal, p.radius[i]), f);
             }
         }
@@ -190,7 +190,6 @@ impl Engine {
                 c.branch.push(l);
             }
         }
-        let nw = self.walls.len();
         for (w, wall) in self.walls.iter().enumerate() {
             for i in 0..p.len() {
                 let delta = p.radius[i] - wall.distance(p.pos[i]);
@@ -198,7 +197,7 @@ impl Engine {
                     continue;
                 }
                 let nrm = wall.normal;
-                let f = self.wall_force[i * nw + w];
+                let f = self.wall_contacts.force(i, w);
                 let fnv = scale(nrm, dot(f, nrm));
                 let point = sub(p.pos[i], scale(nrm, p.radius[i] - delta));
                 c.i.push(p.id[i]);

@@ -7,6 +7,7 @@ use crate::neighbor::{NeighborList, PairData, GATHER_AHEAD, PREFETCH_AHEAD};
 use crate::state::{mass_inertia, ParticleSet};
 use crate::vec3::*;
 use crate::wall::{Motion, PlaneWall};
+use crate::wall_contacts::{WallContact, WallContacts};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -75,18 +76,13 @@ pub struct Engine {
     pub particles: ParticleSet,
     /// Verlet list and pair data.
     pub nlist: NeighborList,
-    /// Tangential history per particle and wall (`N * n_walls`).
-    pub wall_hist: Vec<Hist>,
-    /// Rolling/twisting history per particle and wall (empty without couples).
-    pub wall_roll_hist: Vec<Hist>,
-    /// Fractional-law overlap history per particle and wall (empty otherwise).
-    pub wall_frac: Vec<Vec<f64>>,
+    /// Contact memory (histories, last force) of the particles that touch a wall or
+    /// are held by a bridge to one, sparse: no record for a particle apart.
+    pub wall_contacts: WallContacts,
     /// Fractional law: L1 weights b_k and scale dt^-alpha / Gamma(2 - alpha).
     pub frac_b: Vec<f64>,
     /// See `frac_b`.
     pub frac_scale: f64,
-    /// Force on the particle from each wall, last evaluation (`N * n_walls`).
-    pub wall_force: Vec<V3>,
     /// True once dt, lists and forces are set up.
     pub prepared: bool,
     next_id: u64,
@@ -103,13 +99,6 @@ pub struct Engine {
     /// particles, added up in chunk order into the wall's force (scratch).
     #[serde(skip)]
     wall_partial: Vec<V3>,
-    /// Per particle and wall: false when all its wall slots (history, force, rolling
-    /// history, fractional history) are known to be zero, so that the gather pass can
-    /// skip a particle apart from the wall without reading them. Set for every slot
-    /// at list rebuilds (slots are permuted, `wall_force` is not) and when missing
-    /// (after a restore); the next gather pass checks and clears (scratch, not state).
-    #[serde(skip)]
-    wall_dirty: Vec<bool>,
     /// Use only the baseline pair and gather passes (not the AVX-512 variants), for
     /// comparisons; not part of the state (the variants give the same bits).
     #[serde(skip)]
@@ -269,19 +258,15 @@ impl Engine {
             time: 0.0,
             particles: ParticleSet::default(),
             nlist: NeighborList::default(),
-            wall_hist: Vec::new(),
-            wall_roll_hist: Vec::new(),
-            wall_frac: Vec::new(),
+            wall_contacts: WallContacts::new(CHUNK),
             frac_b: Vec::new(),
             frac_scale: 0.0,
-            wall_force: Vec::new(),
             prepared: false,
             next_id: 1, // ids start at 1, as in LAMMPS data files
             pool: None,
             timers: [0.0; 6],
             row_couple: Vec::new(),
             wall_partial: Vec::new(),
-            wall_dirty: Vec::new(),
             baseline_only: false,
             prefetch: None,
             config,
@@ -412,7 +397,6 @@ impl Engine {
             }
         }
         let p = &mut self.particles;
-        let nw = self.walls.len();
         for i in 0..n {
             let mat = &self.config.materials[np.material[i] as usize];
             let (m, inertia) = mass_inertia(self.dimension, mat.density, np.radius[i]);
@@ -435,16 +419,13 @@ impl Engine {
             p.frozen.push(fz);
             p.image.push(img);
         }
-        self.wall_hist.resize(p.len() * nw, [0.0; 4]);
+        self.wall_contacts.resize(p.len());
         if self.config.contact.normal == NormalKind::Fractional {
-            self.wall_frac.resize(p.len() * nw, Vec::new());
             self.nlist.with_frac = true;
         }
         if self.table.iter().any(|l| l.has_couples()) {
-            self.wall_roll_hist.resize(p.len() * nw, [0.0; 4]);
             self.nlist.with_couples = true;
         }
-        self.wall_force.resize(p.len() * nw, [0.0; 3]);
         self.next_id = self
             .next_id
             .max(ids.iter().cloned().max().map(|m| m + 1).unwrap_or(0));
@@ -514,11 +495,7 @@ impl Engine {
             ("nlist.couples", b(&nl.couples)),
             ("nlist.frac_hist", frac(&nl.frac_hist)),
             ("row_couple", b(&self.row_couple)),
-            ("wall_hist", b(&self.wall_hist)),
-            ("wall_force", b(&self.wall_force)),
-            ("wall_dirty", b(&self.wall_dirty)),
-            ("wall_roll_hist", b(&self.wall_roll_hist)),
-            ("wall_frac", frac(&self.wall_frac)),
+            ("wall_contacts", self.wall_contacts.bytes()),
             ("wall_partial", b(&self.wall_partial)),
         ]
     }
@@ -787,15 +764,10 @@ impl Engine {
     /// Sort the particles and rebuild the list (carrying every history over); must run
     /// inside the engine's thread pool.
     fn rebuild_lists(&mut self) {
-        self.wall_dirty.fill(true);
-        self.nlist.rebuild(
-            &self.domain,
-            &mut self.particles,
-            self.dimension,
-            &mut [&mut self.wall_hist, &mut self.wall_roll_hist],
-            &mut self.wall_frac,
-            self.walls.len(),
-        );
+        let perm = self
+            .nlist
+            .rebuild(&self.domain, &mut self.particles, self.dimension);
+        self.wall_contacts.permute(&perm);
     }
 
     fn rebuild(&mut self) {
@@ -1070,12 +1042,10 @@ impl Engine {
         let wstride = nw.max(1);
         let nl = &self.nlist;
         let with_couples = nl.with_couples;
-        let with_frac = !self.wall_frac.is_empty();
+        let with_frac = nl.with_frac;
         self.wall_partial
             .resize(n.div_ceil(CHUNK) * wstride, [0.0; 3]);
-        if self.wall_dirty.len() != n * wstride {
-            self.wall_dirty = vec![true; n * wstride];
-        }
+        self.wall_contacts.resize(n);
         let p = &mut self.particles;
         let refp = &nl.ref_pos;
         let have_ref = refp.len() == p.pos.len();
@@ -1096,7 +1066,6 @@ impl Engine {
             inv_mass: &p.inv_mass,
             inv_inertia: &p.inv_inertia,
             refp: if have_ref { &refp[..] } else { &refp[..0] },
-            wstride,
             with_couples,
             with_frac,
             reach: nl.reach,
@@ -1109,14 +1078,9 @@ impl Engine {
             rev_pair: &nl.rev_pair,
             couples: &nl.couples,
         };
-        // arrays a run does not use (walls, couples, fractional memory) are empty and
-        // their chunks are empty slices: the loop only touches them where they exist
-        let wall_len = if nw == 0 { 0 } else { n * nw };
-        assert!(self.wall_hist.len() == wall_len && self.wall_force.len() == wall_len);
-        assert!(self.wall_dirty.len() == n * wstride);
-        let wroll = with_couples && nw > 0;
-        assert!(!wroll || self.wall_roll_hist.len() == wall_len);
-        assert!(!with_frac || self.wall_frac.len() == wall_len);
+        let wc = &mut self.wall_contacts;
+        assert!(wc.chunk == CHUNK && wc.chunks.len() >= n.div_ceil(CHUNK));
+        assert!(wc.spare.len() == wc.chunks.len());
         assert!(p.force.len() == n && p.torque.len() == n && p.vel.len() == n);
         assert!(p.pos.len() == n && p.omega.len() == n && nl.rev_start.len() == n + 1);
         let parts = GatherParts {
@@ -1125,12 +1089,9 @@ impl Engine {
             pos: Shared(p.pos.as_mut_ptr()),
             vel: Shared(p.vel.as_mut_ptr()),
             omega: Shared(p.omega.as_mut_ptr()),
-            wall_hist: Shared(self.wall_hist.as_mut_ptr()),
-            wall_force: Shared(self.wall_force.as_mut_ptr()),
-            wall_roll: Shared(self.wall_roll_hist.as_mut_ptr()),
-            wall_frac: Shared(self.wall_frac.as_mut_ptr()),
+            wall_old: Shared(wc.chunks.as_mut_ptr()),
+            wall_new: Shared(wc.spare.as_mut_ptr()),
             wall_partial: Shared(self.wall_partial.as_mut_ptr()),
-            wall_dirty: Shared(self.wall_dirty.as_mut_ptr()),
         };
         let wide = !self.baseline_only && wide_isa();
         #[cfg(target_arch = "x86_64")]
@@ -1149,12 +1110,9 @@ impl Engine {
             .into_par_iter()
             .map(|c| {
                 let (o, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-                let (wo, we) = (o * wstride, e * wstride);
-                let (wa, wb) = if nw == 0 { (0, 0) } else { (wo, we) };
-                // SAFETY: chunk c alone owns particles o..e and their wall slots, all
-                // within the arrays (asserted above; the unused arrays get empty
-                // ranges); `f` is the wide variant only where `wide_isa` found the CPU
-                // has it.
+                // SAFETY: chunk c alone owns particles o..e and its wall records, all
+                // within the arrays (asserted above); `f` is the wide variant only where
+                // `wide_isa` found the CPU has it.
                 unsafe {
                     let ch = GatherChunk {
                         fo: parts.force.range(o, e),
@@ -1162,25 +1120,18 @@ impl Engine {
                         to: parts.torque.range(o, e),
                         vc: parts.vel.range(o, e),
                         wc: parts.omega.range(o, e),
-                        whc: parts.wall_hist.range(wa, wb),
-                        wfc: parts.wall_force.range(wa, wb),
-                        wrc: if wroll {
-                            parts.wall_roll.range(wa, wb)
-                        } else {
-                            &mut []
-                        },
-                        wfr: if with_frac {
-                            parts.wall_frac.range(wa, wb)
-                        } else {
-                            &mut []
-                        },
+                        old: &mut parts.wall_old.range(c, c + 1)[0],
+                        new: &mut parts.wall_new.range(c, c + 1)[0],
                         wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
-                        wd: parts.wall_dirty.range(wo, we),
                     };
                     f(ctx, c, ch)
                 }
             })
             .reduce(|| (usize::MAX, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        // the records written take the place of those read (whose buffers the next
+        // pass reuses)
+        let wc = &mut self.wall_contacts;
+        std::mem::swap(&mut wc.chunks, &mut wc.spare);
         // force on each wall: the chunks' partial sums in chunk order (the chunking is
         // fixed, so the sum does not depend on the thread count)
         for (w, wall) in self.walls.iter_mut().enumerate() {
@@ -1593,7 +1544,6 @@ struct GatherCtx<'a> {
     inv_inertia: &'a [f64],
     /// Positions at the list build, or empty before the first build.
     refp: &'a [V3],
-    wstride: usize,
     with_couples: bool,
     with_frac: bool,
     reach: f64,
@@ -1615,30 +1565,23 @@ struct GatherParts {
     pos: Shared<V3>,
     vel: Shared<V3>,
     omega: Shared<V3>,
-    wall_hist: Shared<Hist>,
-    wall_force: Shared<V3>,
-    wall_roll: Shared<Hist>,
-    wall_frac: Shared<Vec<f64>>,
+    wall_old: Shared<Vec<WallContact>>,
+    wall_new: Shared<Vec<WallContact>>,
     wall_partial: Shared<V3>,
-    wall_dirty: Shared<bool>,
 }
 
 /// One chunk's slices of the arrays the gather pass writes: the particles' force,
-/// position, torque, velocity and spin; per particle and wall the history, force,
-/// rolling history, fractional memory and dirty flag (empty where unused); the chunk's
-/// partial sums of the wall forces.
+/// position, torque, velocity and spin; the chunk's wall records (read, and written
+/// anew); the chunk's partial sums of the wall forces.
 struct GatherChunk<'a> {
     fo: &'a mut [V3],
     pc: &'a mut [V3],
     to: &'a mut [V3],
     vc: &'a mut [V3],
     wc: &'a mut [V3],
-    whc: &'a mut [Hist],
-    wfc: &'a mut [V3],
-    wrc: &'a mut [Hist],
-    wfr: &'a mut [Vec<f64>],
+    old: &'a mut Vec<WallContact>,
+    new: &'a mut Vec<WallContact>,
     wp: &'a mut [V3],
-    wd: &'a mut [bool],
 }
 
 /// A compiled variant of [`gather_chunk`] (see [`PairChunkFn`]); returns the first
@@ -1684,7 +1627,6 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         inv_mass,
         inv_inertia,
         refp,
-        wstride,
         with_couples,
         with_frac,
         reach,
@@ -1706,13 +1648,14 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         to,
         vc,
         wc,
-        whc,
-        wfc,
-        wrc,
-        wfr,
+        old,
+        new,
         wp,
-        wd,
     } = ch;
+    // the records that survive or form are written in (slot, wall) order into `new`;
+    // `cur` walks the records of the last pass, in the same order
+    new.clear();
+    let mut cur = 0;
     wp.fill([0.0; 3]);
     let o = c * CHUNK;
     let len = fo.len();
@@ -1772,9 +1715,15 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 t = sub(t, couples[q as usize]);
             }
         }
-        // walls
+        // walls: the record of this particle and wall from the last pass, if any
         for (w, wall) in walls.iter().enumerate() {
-            let slot = k * wstride + w;
+            let rec =
+                if cur < old.len() && old[cur].slot as usize == i && old[cur].wall as usize == w {
+                    cur += 1;
+                    Some(&mut old[cur - 1])
+                } else {
+                    None
+                };
             let dist = wall.distance(pc[k]);
             let delta = ri - dist;
             let nrm = wall.normal;
@@ -1784,46 +1733,40 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 let mut flag = 0.0;
                 if reach > 0.0 && -delta < reach {
                     let law = law_at(material[k]);
-                    let (fa, holds) = contact::apart(law, delta, ri, whc[slot][3] > 0.0);
+                    let held = rec.is_some_and(|r| r.hist[3] > 0.0);
+                    let (fa, holds) = contact::apart(law, delta, ri, held);
                     fw = scale(nrm, -fa);
                     flag = if holds { 1.0 } else { 0.0 };
                 }
-                if !wd[slot] && flag == 0.0 && fw.iter().all(|x| x.to_bits() == 0) {
-                    // apart and clean, and stays so: every slot is zero
-                    // already (and wp[w] - (+0) = wp[w]); the sum keeps
-                    // its add of zeros, for the same bits
-                    f = add(f, fw);
+                f = add(f, fw);
+                if flag == 0.0 && fw.iter().all(|x| x.to_bits() == 0) {
+                    // apart and free: no record (and wp[w] - (+0) = wp[w]); the sum
+                    // keeps its add of zeros, for the same bits
                     continue;
                 }
-                wd[slot] = flag != 0.0 || fw != [0.0; 3];
-                // apart: most particles stay so, write only on a change
-                // (saves dirtying the cache lines)
-                let hw = [0.0, 0.0, 0.0, flag];
-                if whc[slot] != hw {
-                    whc[slot] = hw;
-                }
-                if with_frac {
-                    wfr[slot].clear();
-                }
-                if wfc[slot] != fw {
-                    wfc[slot] = fw;
-                }
-                f = add(f, fw);
                 wp[w] = sub(wp[w], fw);
-                if with_couples {
-                    wrc[slot] = [0.0; 4];
-                }
+                // apart, pulled or held: the flag and the pull (the histories restart)
+                new.push(WallContact {
+                    slot: i as u32,
+                    wall: w as u32,
+                    hist: [0.0, 0.0, 0.0, flag],
+                    force: fw,
+                    ..Default::default()
+                });
                 continue;
             }
-            wd[slot] = true;
             let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
             let law = law_at(material[k]);
-            let mut h = whc[slot];
+            let (h0, hr0, mut fr) = match rec {
+                Some(r) => (r.hist, r.roll, std::mem::take(&mut r.frac)),
+                None => ([0.0; 4], [0.0; 4], Vec::new()),
+            };
+            let mut h = h0;
             let mut cf = contact::evaluate(law, delta, nrm, vrel, mass[k], ri, &mut h, dt, {
                 if with_frac {
-                    let d = contact::fractional_derivative(frac_b, frac_scale, &wfr[slot], delta);
+                    let d = contact::fractional_derivative(frac_b, frac_scale, &fr, delta);
                     if update_history {
-                        contact::fractional_push(&mut wfr[slot], delta, frac_b.len());
+                        contact::fractional_push(&mut fr, delta, frac_b.len());
                     }
                     d
                 } else {
@@ -1837,21 +1780,22 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                     h[3] = 1.0;
                 }
             }
-            if update_history {
-                whc[slot] = h;
-            }
             let fw = add(scale(nrm, cf.fn_mag), cf.ft);
-            wfc[slot] = fw;
             f = add(f, fw);
             wp[w] = sub(wp[w], fw);
             t = sub(t, scale(cross(nrm, cf.ft), ri));
+            let mut hr = hr0;
             if with_couples {
-                let mut hr = wrc[slot];
                 t = add(t, contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt));
-                if update_history {
-                    wrc[slot] = hr;
-                }
             }
+            new.push(WallContact {
+                slot: i as u32,
+                wall: w as u32,
+                hist: if update_history { h } else { h0 },
+                roll: if update_history { hr } else { hr0 },
+                force: fw,
+                frac: fr,
+            });
         }
         // body forces
         let m = mass[k];

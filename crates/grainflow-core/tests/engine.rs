@@ -379,18 +379,31 @@ fn wall_slots_of_particles_apart_from_a_wall_are_zero() {
             let on = x[2] < r;
             if on {
                 // (a separating contact may have a clipped normal force, and then none)
-                if e.wall_force[i] != [0.0; 3] {
+                if e.wall_contacts.force(i, 0) != [0.0; 3] {
                     touched += 1;
                 }
             } else {
-                assert_eq!(e.wall_hist[i], [0.0; 4], "particle {i} apart: history");
-                assert_eq!(e.wall_force[i], [0.0; 3], "particle {i} apart: force");
+                // apart, and no bridge: no record at all
+                assert!(
+                    e.wall_contacts.get(i, 0).is_none(),
+                    "particle {i} apart: record"
+                );
+                assert_eq!(
+                    e.wall_contacts.hist(i, 0),
+                    [0.0; 4],
+                    "particle {i} apart: history"
+                );
+                assert_eq!(
+                    e.wall_contacts.force(i, 0),
+                    [0.0; 3],
+                    "particle {i} apart: force"
+                );
                 if was[q] {
                     left += 1;
                 }
             }
             was[q] = on;
-            for (s, f) in sum.iter_mut().zip(e.wall_force[i]) {
+            for (s, f) in sum.iter_mut().zip(e.wall_contacts.force(i, 0)) {
                 *s += f;
             }
         }
