@@ -218,7 +218,8 @@ def test_sphere_on_incline_rolls_or_slides(angle: float, mu: float):
 def test_memory_breakdown_adds_up_to_the_reported_total():
     """The per-array breakdown sums to ``memory_bytes``; the list arrays hold their
     element size per listed pair (by capacity, so at least that), the particle arrays
-    per particle, and a run without walls or couples holds no wall or couple memory."""
+    per particle, and a run without walls, couples or a scalar history slot holds none
+    of that memory."""
     sim = dense_periodic(6, "hertz", "mindlin", friction=0.5)
     sim.run_steps(20)
     e = sim.engine
@@ -226,11 +227,12 @@ def test_memory_breakdown_adds_up_to_the_reported_total():
     assert sum(b.values()) == e.memory_bytes
     n, pairs = sim.n, e.list_pairs
     assert pairs > 2 * n  # a dense crystal: about 3 listed pairs per particle
-    for name, size in [("nlist.j", 4), ("nlist.pairs", 48), ("nlist.hist", 32)]:
+    for name, size in [("nlist.j", 4), ("nlist.pairs", 48), ("nlist.hist", 24)]:
         assert size * pairs <= b[name] <= 2 * size * pairs, name
     for name, size in [("pos", 24), ("vel", 24), ("radius", 8), ("id", 8)]:
         assert size * n <= b[name] <= 2 * size * n, name
-    for name in ("nlist.roll_hist", "nlist.couples", "nlist.frac_hist"):
+    # Hertz + Mindlin has no scalar history (slot 3), no couples, no memory
+    for name in ("nlist.hist_s", "nlist.roll_hist", "nlist.couples", "nlist.frac_hist"):
         assert b[name] == 0, name
     # no walls: the sparse wall store holds only its (empty) per-chunk buffers
     assert b["wall_contacts"] < 2 * n
@@ -249,3 +251,25 @@ def test_wall_contacts_are_stored_for_touching_particles_only():
     b = sim.engine.memory_breakdown()
     assert b["wall_contacts"] <= 4 * 120 * on_floor + 64 * sim.n / 512 + 4096
     assert b["wall_contacts"] < 0.5 * 57 * sim.n
+
+
+def test_scalar_history_slot_is_kept_where_the_law_uses_it():
+    """The hysteretic law keeps delta_max in the history's slot 3 (``nlist.hist_s``, 8 B
+    per listed pair), carried over at rebuilds: a compressed crystal with random
+    velocities, through several rebuilds, gives the same bits with 1 and 2 threads."""
+    out = []
+    for threads in (1, 2):
+        sim = Simulation(3, (0, 0, 0), (0.01, 0.01, 0.01), (True,) * 3, threads=threads, seed=5)
+        sim.add_material("m", 2500.0, 1e8, 0.3)
+        sim.set_contact("hysteretic", stiffness=100.0, unloading_stiffness=300.0)
+        rng = np.random.default_rng(2)
+        a = 2 * 5e-4 * 0.99
+        g = (np.indices((8, 8, 8)).reshape(3, -1).T + 0.5) * a
+        sim.add_particles(np.full(len(g), 5e-4), g, rng.normal(0, 0.02, g.shape))
+        sim.run_steps(3000)
+        b = sim.engine.memory_breakdown()
+        assert b["nlist.hist_s"] >= 8 * sim.engine.list_pairs > 0
+        assert sim.engine.builds > 1
+        out.append(snapshot(sim))
+    for k in out[0]:
+        np.testing.assert_array_equal(out[0][k], out[1][k], err_msg=k)

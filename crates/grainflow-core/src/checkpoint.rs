@@ -7,7 +7,9 @@ use crate::sim::Engine;
 /// Magic header of checkpoint byte strings.
 /// Version 02: per-contact history of 4 slots, rolling and fractional histories.
 /// Version 03: wall contacts stored sparsely (`wall_contacts::WallContacts`).
-const MAGIC: &[u8; 8] = b"GFCKPT03";
+/// Version 04: the pair history's slot 3 apart (`NeighborList::hist_s`), kept only
+/// where a law uses it.
+const MAGIC: &[u8; 8] = b"GFCKPT04";
 
 impl Engine {
     /// Serialise the whole state.

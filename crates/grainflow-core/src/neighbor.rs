@@ -43,8 +43,16 @@ pub struct NeighborList {
     #[serde(default)]
     pub touched: Vec<bool>,
     /// Per pair tangential history: displacement of i relative to j in the tangent
-    /// plane (m); zero when not touching.
-    pub hist: Vec<Hist>,
+    /// plane (m); zero when not touching. Slots 0-2 of the law's [`Hist`]; slot 3 is
+    /// in `hist_s`.
+    pub hist: Vec<V3>,
+    /// True when the laws use slot 3 of the history (the hysteretic `delta_max`, the
+    /// JKR neck or the bridge flag): then `hist_s` is kept per pair.
+    #[serde(default)]
+    pub with_scalar: bool,
+    /// Per pair slot 3 of the history (empty unless `with_scalar`).
+    #[serde(default)]
+    pub hist_s: Vec<f64>,
     /// True when the law has rolling or twisting couples: then `roll_hist` and
     /// `couples` are kept per pair.
     pub with_couples: bool,
@@ -331,6 +339,12 @@ impl NeighborList {
         bytes > STREAM_PREFETCH_L2 * l2_bytes()
     }
 
+    /// The law's whole history of list pair `k` (slot 3 from `hist_s`, else zero).
+    pub fn hist_at(&self, k: usize) -> Hist {
+        let h = self.hist[k];
+        [h[0], h[1], h[2], self.hist_s.get(k).copied().unwrap_or(0.0)]
+    }
+
     /// Sort the particles by cell and rebuild the list, carrying history over.
     ///
     /// Returns the permutation applied to the particles (`perm[new] = old`), for the
@@ -445,11 +459,13 @@ impl NeighborList {
         let old_start = std::mem::take(&mut self.row_start);
         let old_j = std::mem::take(&mut self.j);
         let old_hist = std::mem::take(&mut self.hist);
+        let old_s = std::mem::take(&mut self.hist_s);
         // slots of particles added since the last build are >= n_old: no history
         let n_old = old_start.len().saturating_sub(1);
         let have_old = n_old > 0;
         let pairs = vec![PairData::default(); total as usize];
-        let mut hist = vec![[0.0; 4]; total as usize];
+        let mut hist = vec![[0.0; 3]; total as usize];
+        let mut hist_s = vec![0.0; if self.with_scalar { total as usize } else { 0 }];
         let old_roll = std::mem::take(&mut self.roll_hist);
         let mut roll_hist = vec![[0.0; 4]; if self.with_couples { total as usize } else { 0 }];
         if have_old && !old_hist.is_empty() {
@@ -485,9 +501,17 @@ impl NeighborList {
             hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
                 if let Some((q, flip)) = locate(k) {
                     let h = old_hist[q];
-                    *pd = if flip { [-h[0], -h[1], -h[2], h[3]] } else { h };
+                    *pd = if flip { [-h[0], -h[1], -h[2]] } else { h };
                 }
             });
+            if !old_s.is_empty() && !hist_s.is_empty() {
+                // slot 3 is a scalar of the pair: it does not flip
+                hist_s.par_iter_mut().enumerate().for_each(|(k, pd)| {
+                    if let Some((q, _)) = locate(k) {
+                        *pd = old_s[q];
+                    }
+                });
+            }
             if self.with_frac {
                 let mut old_frac = std::mem::take(&mut self.frac_hist);
                 let mut frac = vec![Vec::new(); total as usize];
@@ -590,6 +614,7 @@ impl NeighborList {
         self.touched = vec![true; total as usize];
         self.pairs = pairs;
         self.hist = hist;
+        self.hist_s = hist_s;
         if self.with_frac && self.frac_hist.len() != total as usize {
             self.frac_hist = vec![Vec::new(); total as usize];
         }

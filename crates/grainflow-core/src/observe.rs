@@ -110,7 +110,7 @@ impl Engine {
                 cc += 1;
                 let reff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
                 let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
-                ee += contact::elastic_energy(law, delta, reff, nl.hist[k]);
+                ee += contact::elastic_energy(law, delta, reff, nl.hist_at(k));
             }
             for (w, wall) in self.walls.iter().enumerate() {
                 let dist = wall.distance(p.pos[i]);

@@ -484,6 +484,7 @@ impl Engine {
             ("nlist.j", b(&nl.j)),
             ("nlist.pairs", b(&nl.pairs)),
             ("nlist.hist", b(&nl.hist)),
+            ("nlist.hist_s", b(&nl.hist_s)),
             ("nlist.reduced", b(&nl.reduced)),
             ("nlist.shift", b(&nl.shift)),
             ("nlist.rev_start", b(&nl.rev_start)),
@@ -698,6 +699,13 @@ impl Engine {
                 .map(|l| l.range_for(rmax))
                 .fold(0.0, f64::max);
             self.nlist.reach = reach;
+            // slot 3 of the pair history: the hysteretic delta_max, the JKR neck, the
+            // bridge (or van der Waals reach) flag
+            self.nlist.with_scalar = reach > 0.0
+                || self
+                    .table
+                    .iter()
+                    .any(|l| matches!(l.normal, NormalKind::Hysteretic | NormalKind::Jkr));
             if self.domain.periodic[a] && self.domain.len[a] < 2.0 * (2.0 * rmax + skin + reach) {
                 return Err(Error::invalid(
                     format!("domain.hi[{a}]"),
@@ -909,6 +917,7 @@ impl Engine {
             let parts = ChunkParts {
                 touched: Shared(nl.touched.as_mut_ptr()),
                 hist: Shared(nl.hist.as_mut_ptr()),
+                hist_s: Shared(nl.hist_s.as_mut_ptr()),
                 roll_hist: Shared(nl.roll_hist.as_mut_ptr()),
                 couples: Shared(nl.couples.as_mut_ptr()),
                 row_couple: Shared(self.row_couple.as_mut_ptr()),
@@ -919,6 +928,10 @@ impl Engine {
             // the slices below must not overrun the arrays
             let total = row_start[n] as usize;
             assert!(nl.touched.len() == total && nl.hist.len() == total);
+            let with_scalar = nl.with_scalar;
+            assert!(!with_scalar || nl.hist_s.len() == total);
+            // pairs within reach keep their bridge flag in slot 3
+            assert!(nl.reach == 0.0 || with_scalar);
             assert!(!with_couples || (nl.roll_hist.len() == total && nl.couples.len() == total));
             assert!(!nl.with_frac || nl.frac_hist.len() == total);
             assert!(p.force.len() == n && p.torque.len() == n);
@@ -1015,7 +1028,10 @@ impl Engine {
                         &ctx,
                         first,
                         parts.touched.range(a, b),
-                        parts.hist.range(a, b),
+                        (
+                            parts.hist.range(a, b),
+                            with_scalar.then(|| parts.hist_s.range(a, b)),
+                        ),
                         (
                             parts.force.range(first, last),
                             parts.torque.range(first, last),
@@ -1199,7 +1215,8 @@ impl<T> Shared<T> {
 /// The arrays the pair pass splits by chunk: per pair (list order) and per row.
 struct ChunkParts {
     touched: Shared<bool>,
-    hist: Shared<Hist>,
+    hist: Shared<V3>,
+    hist_s: Shared<f64>,
     roll_hist: Shared<Hist>,
     couples: Shared<V3>,
     row_couple: Shared<V3>,
@@ -1234,6 +1251,9 @@ struct PairCtx<'a> {
     frac_scale: f64,
 }
 
+/// History slices of one chunk: slots 0-2 per pair, and slot 3 where the laws use it.
+type HistSlices<'a> = (&'a mut [V3], Option<&'a mut [f64]>);
+
 /// Per row sums of one chunk, written into the particles' force and torque arrays (read
 /// back and completed by the gather pass): the force on i and the sum of n x F_t.
 type RowSums<'a> = (&'a mut [V3], &'a mut [V3]);
@@ -1247,7 +1267,7 @@ type PairChunkFn = unsafe fn(
     &PairCtx<'_>,
     usize,
     &mut [bool],
-    &mut [Hist],
+    HistSlices<'_>,
     RowSums<'_>,
     Couples<'_>,
     Option<&mut [Vec<f64>]>,
@@ -1277,7 +1297,7 @@ fn pair_chunk_base<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
     chunk: &mut [bool],
-    hchunk: &mut [Hist],
+    hchunk: HistSlices<'_>,
     sums: RowSums<'_>,
     cpl: Couples<'_>,
     frac: Option<&mut [Vec<f64>]>,
@@ -1295,7 +1315,7 @@ unsafe fn pair_chunk_wide<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
     chunk: &mut [bool],
-    hchunk: &mut [Hist],
+    hchunk: HistSlices<'_>,
     sums: RowSums<'_>,
     cpl: Couples<'_>,
     frac: Option<&mut [Vec<f64>]>,
@@ -1311,7 +1331,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
     chunk: &mut [bool],
-    hchunk: &mut [Hist],
+    (hchunk, mut hs): HistSlices<'_>,
     (fsums, csums): RowSums<'_>,
     mut cpl: Couples<'_>,
     mut frac: Option<&mut [Vec<f64>]>,
@@ -1362,6 +1382,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         // plain index loop: the list arrays share one index k (chunk-local q = k - base)
         assert!(e <= jv.len() && e <= shift.len() && e <= reduced.len());
         assert!(e - base <= chunk.len() && e - base <= hchunk.len());
+        assert!(hs.as_ref().is_none_or(|s| e - base <= s.len()));
         for k in s..e {
             let q = k - base;
             #[cfg(target_arch = "x86_64")]
@@ -1386,7 +1407,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                     *shift.get_unchecked(k),
                     *reduced.get_unchecked(k),
                     &mut *(chunk.get_unchecked_mut(q) as *mut bool),
-                    &mut *(hchunk.get_unchecked_mut(q) as *mut Hist),
+                    &mut *(hchunk.get_unchecked_mut(q) as *mut V3),
                 )
             };
             debug_assert!(j < n);
@@ -1405,7 +1426,10 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 // zero force and zero history already)
                 if *tch {
                     *tch = false;
-                    *ph = [0.0; 4];
+                    *ph = [0.0; 3];
+                    if let Some(s) = hs.as_mut() {
+                        s[q] = 0.0;
+                    }
                     write(k, PairData::default());
                 }
                 if let Some((rh, cp, _)) = cpl.as_mut() {
@@ -1433,8 +1457,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             if delta <= 0.0 {
                 // apart but within reach: capillary bridge (if formed), van der Waals,
                 // a JKR neck (if the contact formed and delta > delta_c)
-                let (fa, holds) = contact::apart(law, delta, reff, ph[3] > 0.0);
-                *ph = [0.0, 0.0, 0.0, if holds { 1.0 } else { 0.0 }];
+                let held = hs.as_ref().is_some_and(|s| s[q] > 0.0);
+                let (fa, holds) = contact::apart(law, delta, reff, held);
+                *ph = [0.0; 3];
+                if let Some(s) = hs.as_mut() {
+                    s[q] = if holds { 1.0 } else { 0.0 };
+                }
                 if let Some(fr) = frac.as_mut() {
                     fr[q].clear();
                 }
@@ -1460,7 +1488,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             let vn = a * u;
             let vrel = sub(vij, scale(cw, u));
             let vt = sub(vrel, scale(nrm, vn));
-            let mut h = *ph;
+            let mut h = [ph[0], ph[1], ph[2], hs.as_ref().map_or(0.0, |s| s[q])];
             let mut frac_d = 0.0;
             if NK == contact::NK_FRAC {
                 if let Some(fr) = frac.as_mut() {
@@ -1497,7 +1525,10 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 }
             }
             if update_history {
-                *ph = h;
+                *ph = [h[0], h[1], h[2]];
+                if let Some(s) = hs.as_mut() {
+                    s[q] = h[3];
+                }
             }
             let pd = PairData {
                 force: add(scale(nrm, cf.fn_mag), cf.ft),

@@ -226,7 +226,7 @@ fn issue_4_history_carried_over_a_rebuild_is_cleared_on_separation() {
     assert!(e.nlist.builds > builds);
     assert_eq!(e.observables().contact_count, 0);
     for h in &e.nlist.hist {
-        assert_eq!(*h, [0.0; 4]);
+        assert_eq!(*h, [0.0; 3]);
     }
 }
 
