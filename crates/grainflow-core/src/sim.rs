@@ -1136,18 +1136,14 @@ impl Engine {
                         to: parts.torque.range(o, e),
                         vc: parts.vel.range(o, e),
                         wc: parts.omega.range(o, e),
-                        old: &mut parts.wall_old.range(c, c + 1)[0],
-                        new: &mut parts.wall_new.range(c, c + 1)[0],
+                        recs: &mut parts.wall_old.range(c, c + 1)[0],
+                        added: &mut parts.wall_new.range(c, c + 1)[0],
                         wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
                     };
                     f(ctx, c, ch)
                 }
             })
             .reduce(|| (usize::MAX, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
-        // the records written take the place of those read (whose buffers the next
-        // pass reuses)
-        let wc = &mut self.wall_contacts;
-        std::mem::swap(&mut wc.chunks, &mut wc.spare);
         // force on each wall: the chunks' partial sums in chunk order (the chunking is
         // fixed, so the sum does not depend on the thread count)
         for (w, wall) in self.walls.iter_mut().enumerate() {
@@ -1602,16 +1598,16 @@ struct GatherParts {
 }
 
 /// One chunk's slices of the arrays the gather pass writes: the particles' force,
-/// position, torque, velocity and spin; the chunk's wall records (read, and written
-/// anew); the chunk's partial sums of the wall forces.
+/// position, torque, velocity and spin; the chunk's wall records and its buffer for
+/// records that form; the chunk's partial sums of the wall forces.
 struct GatherChunk<'a> {
     fo: &'a mut [V3],
     pc: &'a mut [V3],
     to: &'a mut [V3],
     vc: &'a mut [V3],
     wc: &'a mut [V3],
-    old: &'a mut Vec<WallContact>,
-    new: &'a mut Vec<WallContact>,
+    recs: &'a mut Vec<WallContact>,
+    added: &'a mut Vec<WallContact>,
     wp: &'a mut [V3],
 }
 
@@ -1679,13 +1675,14 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         to,
         vc,
         wc,
-        old,
-        new,
+        recs,
+        added,
         wp,
     } = ch;
-    // the records that survive or form are written in (slot, wall) order into `new`;
-    // `cur` walks the records of the last pass, in the same order
-    new.clear();
+    // records are updated in place; those that form wait in `added` and those that end
+    // are marked, and the chunk's list is put back in order at the end (rare)
+    added.clear();
+    let mut changed = false;
     let mut cur = 0;
     wp.fill([0.0; 3]);
     let o = c * CHUNK;
@@ -1746,12 +1743,14 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 t = sub(t, couples[q as usize]);
             }
         }
-        // walls: the record of this particle and wall from the last pass, if any
+        // walls: the record of this particle and wall, if any (`cur` walks the
+        // chunk's records in (slot, wall) order beside the particles)
         for (w, wall) in walls.iter().enumerate() {
-            let rec =
-                if cur < old.len() && old[cur].slot as usize == i && old[cur].wall as usize == w {
+            let at =
+                if cur < recs.len() && recs[cur].slot as usize == i && recs[cur].wall as usize == w
+                {
                     cur += 1;
-                    Some(&mut old[cur - 1])
+                    Some(cur - 1)
                 } else {
                     None
                 };
@@ -1764,7 +1763,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 let mut flag = 0.0;
                 if reach > 0.0 && -delta < reach {
                     let law = law_at(material[k]);
-                    let held = rec.is_some_and(|r| r.hist[3] > 0.0);
+                    let held = at.is_some_and(|q| recs[q].hist[3] > 0.0);
                     let (fa, holds) = contact::apart(law, delta, ri, held);
                     fw = scale(nrm, -fa);
                     flag = if holds { 1.0 } else { 0.0 };
@@ -1773,35 +1772,61 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 if flag == 0.0 && fw.iter().all(|x| x.to_bits() == 0) {
                     // apart and free: no record (and wp[w] - (+0) = wp[w]); the sum
                     // keeps its add of zeros, for the same bits
+                    if let Some(q) = at {
+                        recs[q].slot = WallContact::GONE;
+                        changed = true;
+                    }
                     continue;
                 }
                 wp[w] = sub(wp[w], fw);
                 // apart, pulled or held: the flag and the pull (the histories restart)
-                new.push(WallContact {
+                let rec = WallContact {
                     slot: i as u32,
                     wall: w as u32,
                     hist: [0.0, 0.0, 0.0, flag],
                     force: fw,
-                    ..Default::default()
-                });
+                    extra: None,
+                };
+                match at {
+                    Some(q) => recs[q] = rec,
+                    None => {
+                        added.push(rec);
+                        changed = true;
+                    }
+                }
                 continue;
             }
             let vrel = sub(sub(vi, wall.velocity), cross(scale(wi, ri), nrm));
             let law = law_at(material[k]);
-            let (h0, hr0, mut fr) = match rec {
-                Some(r) => (r.hist, r.roll, std::mem::take(&mut r.frac)),
-                None => ([0.0; 4], [0.0; 4], Vec::new()),
+            if at.is_none() {
+                // a new contact: its record starts at zero
+                added.push(WallContact {
+                    slot: i as u32,
+                    wall: w as u32,
+                    ..Default::default()
+                });
+                changed = true;
+            }
+            let rec = match at {
+                Some(q) => &mut recs[q],
+                None => added.last_mut().expect("just pushed"),
             };
-            let mut h = h0;
+            let mut h = rec.hist;
+            let mut extra = if with_couples || with_frac {
+                Some(rec.extra.get_or_insert_with(Default::default))
+            } else {
+                None
+            };
             let mut cf = contact::evaluate(law, delta, nrm, vrel, mass[k], ri, &mut h, dt, {
-                if with_frac {
-                    let d = contact::fractional_derivative(frac_b, frac_scale, &fr, delta);
-                    if update_history {
-                        contact::fractional_push(&mut fr, delta, frac_b.len());
+                match extra.as_deref_mut() {
+                    Some(x) if with_frac => {
+                        let d = contact::fractional_derivative(frac_b, frac_scale, &x.frac, delta);
+                        if update_history {
+                            contact::fractional_push(&mut x.frac, delta, frac_b.len());
+                        }
+                        d
                     }
-                    d
-                } else {
-                    0.0
+                    _ => 0.0,
                 }
             });
             if reach > 0.0 {
@@ -1815,18 +1840,19 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
             f = add(f, fw);
             wp[w] = sub(wp[w], fw);
             t = sub(t, scale(cross(nrm, cf.ft), ri));
-            let mut hr = hr0;
-            if with_couples {
-                t = add(t, contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt));
+            if let Some(x) = extra {
+                if with_couples {
+                    let mut hr = x.roll;
+                    t = add(t, contact::couple(law, nrm, wi, ri, cf.f_rep, &mut hr, dt));
+                    if update_history {
+                        x.roll = hr;
+                    }
+                }
             }
-            new.push(WallContact {
-                slot: i as u32,
-                wall: w as u32,
-                hist: if update_history { h } else { h0 },
-                roll: if update_history { hr } else { hr0 },
-                force: fw,
-                frac: fr,
-            });
+            if update_history {
+                rec.hist = h;
+            }
+            rec.force = fw;
         }
         // body forces
         let m = mass[k];
@@ -1866,6 +1892,12 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
             }
             (vc[k], wc[k], pc[k]) = (v, w, x);
         }
+    }
+    if changed {
+        // contacts formed or ended: drop the ended, merge the new, back in order
+        recs.retain(|r| r.slot != WallContact::GONE);
+        recs.append(added);
+        recs.sort_unstable_by_key(|r| (r.slot, r.wall));
     }
     (bad, m2)
 }

@@ -7,27 +7,47 @@
 //!
 //! The records are grouped by the gather pass's chunks of particle slots and sorted by
 //! `(slot, wall)` within a chunk. The gather pass walks a chunk's particles in slot
-//! order with a cursor into the chunk's records and writes the surviving and new
-//! records, in the same order, into a second buffer that then takes the place of the
-//! first (no allocation in the steady state). Each chunk owns its own buffers, so the
-//! chunks run in parallel with no shared writes.
+//! order with a cursor into the chunk's records and updates them in place. Records of
+//! contacts that form wait in a second buffer, those of contacts that end are marked,
+//! and only a chunk where either happened puts its list back in order at the end (no
+//! allocation in the steady state). Each chunk owns its own buffers, so the chunks run
+//! in parallel with no shared writes.
 use crate::vec3::{Hist, V3};
 use serde::{Deserialize, Serialize};
 
-/// The memory of one particle's contact with one wall.
+/// The memory of one particle's contact with one wall (64 B, and a box for the laws
+/// with more state).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WallContact {
-    /// The particle's slot.
+    /// The particle's slot ([`WallContact::GONE`] while a pass drops the record).
     pub slot: u32,
     /// The wall's index.
     pub wall: u32,
     /// Tangential history, as for pairs (`[0..3]` the spring, `[3]` the law's flag or
     /// maximum overlap).
     pub hist: Hist,
-    /// Rolling/twisting history (zero without couples).
-    pub roll: Hist,
     /// Force on the particle from the wall at the last evaluation (N).
     pub force: V3,
+    /// Rolling/twisting history and fractional memory, for the laws that have them
+    /// (allocated at the first contact evaluation).
+    pub extra: Option<Box<WallExtra>>,
+}
+
+impl WallContact {
+    /// The slot of a record that a pass marked as ended.
+    pub const GONE: u32 = u32::MAX;
+
+    /// The rolling/twisting history (zero without couples).
+    pub fn roll(&self) -> Hist {
+        self.extra.as_ref().map_or([0.0; 4], |x| x.roll)
+    }
+}
+
+/// The state of a wall contact that only some laws have.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WallExtra {
+    /// Rolling/twisting history (zero without couples).
+    pub roll: Hist,
     /// Overlap history of the fractional law (empty otherwise).
     pub frac: Vec<f64>,
 }
@@ -39,7 +59,8 @@ pub struct WallContacts {
     pub chunk: usize,
     /// Per chunk: its records, sorted by `(slot, wall)`.
     pub chunks: Vec<Vec<WallContact>>,
-    /// Per chunk: the buffer the next gather pass writes into (scratch).
+    /// Per chunk: the records of contacts formed during a gather pass, until they are
+    /// merged at its end (scratch).
     #[serde(skip)]
     pub spare: Vec<Vec<WallContact>>,
 }
@@ -111,19 +132,19 @@ impl WallContacts {
         }
     }
 
-    /// Bytes held, by capacity (records, their fractional histories and the spares).
+    /// Bytes held, by capacity (records, their extra state and the spares).
     pub fn bytes(&self) -> usize {
         let rec = std::mem::size_of::<WallContact>();
         let vb = std::mem::size_of::<Vec<WallContact>>();
+        let extra = |r: &WallContact| {
+            r.extra.as_ref().map_or(0, |x| {
+                std::mem::size_of::<WallExtra>() + x.frac.capacity() * std::mem::size_of::<f64>()
+            })
+        };
         let part = |v: &Vec<Vec<WallContact>>| {
             v.capacity() * vb
                 + v.iter()
-                    .map(|c| {
-                        c.capacity() * rec
-                            + c.iter()
-                                .map(|r| r.frac.capacity() * std::mem::size_of::<f64>())
-                                .sum::<usize>()
-                    })
+                    .map(|c| c.capacity() * rec + c.iter().map(extra).sum::<usize>())
                     .sum::<usize>()
         };
         part(&self.chunks) + part(&self.spare)
