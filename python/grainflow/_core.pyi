@@ -81,11 +81,11 @@ class Engine:
         worker count (0 = all cores); results do not depend on it.
 
         Raises:
-            RuntimeError: bad header (not ``GFCKPT02``) or undecodable bytes.
+            RuntimeError: bad header (not ``GFCKPT04``) or undecodable bytes.
         """
 
     def checkpoint(self) -> bytes:
-        """The whole engine state as bytes: the magic ``GFCKPT02`` then bincode.
+        """The whole engine state as bytes: the magic ``GFCKPT04`` then bincode.
 
         This includes particles, neighbour list with contact history, walls, step,
         time, dt and the configuration (as JSON text).
@@ -193,7 +193,7 @@ class Engine:
 
     def memory_breakdown(self) -> dict[str, int]:
         """Bytes held by each engine array (by capacity), keyed by array name
-        (``pos``, ``nlist.hist``, ``wall_hist``, ...); the values sum to ``memory_bytes``."""
+        (``pos``, ``nlist.hist``, ``wall_contacts``, ...); the values sum to ``memory_bytes``."""
 
     @property
     def list_pairs(self) -> int:

@@ -457,7 +457,7 @@ impl Engine {
     }
 
     /// Bytes held by each of the engine's arrays, by capacity, named as the fields
-    /// (`pos`, `nlist.hist`, `wall_hist`, ...). Arrays a run does not use hold none.
+    /// (`pos`, `nlist.hist`, `wall_contacts`, ...). Arrays a run does not use hold none.
     pub fn memory_breakdown(&self) -> Vec<(&'static str, usize)> {
         fn b<T>(v: &Vec<T>) -> usize {
             v.capacity() * std::mem::size_of::<T>()

@@ -347,11 +347,11 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
     }
 }
 
-/// The gather pass skips particles apart from a wall whose wall slots are known to be
-/// zero (`wall_dirty`). Spheres dropped on a frictional floor bounce, roll and leave it
-/// again, through list rebuilds (which permute the slots): at every check, a particle
-/// apart from the floor has zero wall history and wall force, and the floor's total is
-/// minus the sum of the stored forces.
+/// Wall contacts are sparse records (`wall_contacts.rs`). Spheres dropped on a frictional
+/// floor bounce, roll and leave it again, through list rebuilds (which move the records
+/// to the new slots): at every check, a particle apart from the floor has no record (so
+/// zero wall history and wall force), and the floor's total is minus the sum of the
+/// stored forces.
 #[test]
 fn wall_slots_of_particles_apart_from_a_wall_are_zero() {
     let mut c = config(NormalKind::Hertz, [true, true, false], [0.01, 0.01, 0.05]);
