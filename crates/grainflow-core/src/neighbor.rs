@@ -498,18 +498,27 @@ impl NeighborList {
                     .position(|&j| j == hi_ as u32)
                     .map(|q| (s + q, flip))
             };
-            hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
-                if let Some((q, flip)) = locate(k) {
+            // slots 0-2 (negated when i and j swapped) and slot 3 (a scalar of the
+            // pair: it does not flip) from one lookup; returns the old index
+            let carry = |k: usize, pd: &mut V3| {
+                locate(k).map(|(q, flip)| {
                     let h = old_hist[q];
                     *pd = if flip { [-h[0], -h[1], -h[2]] } else { h };
-                }
-            });
+                    q
+                })
+            };
             if !old_s.is_empty() && !hist_s.is_empty() {
-                // slot 3 is a scalar of the pair: it does not flip
-                hist_s.par_iter_mut().enumerate().for_each(|(k, pd)| {
-                    if let Some((q, _)) = locate(k) {
-                        *pd = old_s[q];
-                    }
+                hist.par_iter_mut()
+                    .zip(hist_s.par_iter_mut())
+                    .enumerate()
+                    .for_each(|(k, (pd, ps))| {
+                        if let Some(q) = carry(k, pd) {
+                            *ps = old_s[q];
+                        }
+                    });
+            } else {
+                hist.par_iter_mut().enumerate().for_each(|(k, pd)| {
+                    carry(k, pd);
                 });
             }
             if self.with_frac {

@@ -419,7 +419,6 @@ impl Engine {
             p.frozen.push(fz);
             p.image.push(img);
         }
-        self.wall_contacts.resize(p.len());
         if self.config.contact.normal == NormalKind::Fractional {
             self.nlist.with_frac = true;
         }
@@ -692,20 +691,14 @@ impl Engine {
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
         let skin = self.config.skin.unwrap_or(0.2 * rmin.min(rmax));
         self.nlist.skin = skin;
+        let reach = self
+            .table
+            .iter()
+            .map(|l| l.range_for(rmax))
+            .fold(0.0, f64::max);
+        self.nlist.reach = reach;
+        self.nlist.with_scalar = self.table.iter().any(PairLaw::has_scalar_history);
         for a in 0..self.dimension as usize {
-            let reach = self
-                .table
-                .iter()
-                .map(|l| l.range_for(rmax))
-                .fold(0.0, f64::max);
-            self.nlist.reach = reach;
-            // slot 3 of the pair history: the hysteretic delta_max, the JKR neck, the
-            // bridge (or van der Waals reach) flag
-            self.nlist.with_scalar = reach > 0.0
-                || self
-                    .table
-                    .iter()
-                    .any(|l| matches!(l.normal, NormalKind::Hysteretic | NormalKind::Jkr));
             if self.domain.periodic[a] && self.domain.len[a] < 2.0 * (2.0 * rmax + skin + reach) {
                 return Err(Error::invalid(
                     format!("domain.hi[{a}]"),
@@ -1105,8 +1098,8 @@ impl Engine {
             pos: Shared(p.pos.as_mut_ptr()),
             vel: Shared(p.vel.as_mut_ptr()),
             omega: Shared(p.omega.as_mut_ptr()),
-            wall_old: Shared(wc.chunks.as_mut_ptr()),
-            wall_new: Shared(wc.spare.as_mut_ptr()),
+            wall_recs: Shared(wc.chunks.as_mut_ptr()),
+            wall_added: Shared(wc.spare.as_mut_ptr()),
             wall_partial: Shared(self.wall_partial.as_mut_ptr()),
         };
         let wide = !self.baseline_only && wide_isa();
@@ -1136,8 +1129,8 @@ impl Engine {
                         to: parts.torque.range(o, e),
                         vc: parts.vel.range(o, e),
                         wc: parts.omega.range(o, e),
-                        recs: &mut parts.wall_old.range(c, c + 1)[0],
-                        added: &mut parts.wall_new.range(c, c + 1)[0],
+                        recs: &mut parts.wall_recs.range(c, c + 1)[0],
+                        added: &mut parts.wall_added.range(c, c + 1)[0],
                         wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
                     };
                     f(ctx, c, ch)
@@ -1592,8 +1585,8 @@ struct GatherParts {
     pos: Shared<V3>,
     vel: Shared<V3>,
     omega: Shared<V3>,
-    wall_old: Shared<Vec<WallContact>>,
-    wall_new: Shared<Vec<WallContact>>,
+    wall_recs: Shared<Vec<WallContact>>,
+    wall_added: Shared<Vec<WallContact>>,
     wall_partial: Shared<V3>,
 }
 
@@ -1730,7 +1723,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         }
         let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
         // pair forces are stored in reverse-index order: a sequential read
-        for pd in &pairs[rev] {
+        for pd in &pairs[rev.clone()] {
             f = sub(f, pd.force);
             cs = add(cs, pd.cross);
         }
@@ -1738,7 +1731,6 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         let mut t = scale(cs, -ri);
         if with_couples {
             t = add(t, row_couple[i]);
-            let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
             for &q in &rev_pair[rev] {
                 t = sub(t, couples[q as usize]);
             }

@@ -36,11 +36,6 @@ pub struct WallContact {
 impl WallContact {
     /// The slot of a record that a pass marked as ended.
     pub const GONE: u32 = u32::MAX;
-
-    /// The rolling/twisting history (zero without couples).
-    pub fn roll(&self) -> Hist {
-        self.extra.as_ref().map_or([0.0; 4], |x| x.roll)
-    }
 }
 
 /// The state of a wall contact that only some laws have.
@@ -125,7 +120,6 @@ impl WallContacts {
             r.slot = inv[r.slot as usize];
         }
         all.sort_unstable_by_key(|r| (r.slot, r.wall));
-        self.chunks.iter_mut().for_each(Vec::clear);
         self.resize(perm.len());
         for r in all {
             self.chunks[r.slot as usize / self.chunk].push(r);

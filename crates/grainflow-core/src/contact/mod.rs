@@ -128,6 +128,13 @@ impl PairLaw {
         self.range().max(j)
     }
 
+    /// True when the law keeps a scalar in slot 3 of the contact history: the
+    /// hysteretic `delta_max`, the JKR "neck formed" flag, or the flag of an
+    /// attraction beyond contact (capillary bridge, van der Waals).
+    pub fn has_scalar_history(&self) -> bool {
+        matches!(self.normal, NormalKind::Hysteretic | NormalKind::Jkr) || self.range() > 0.0
+    }
+
     /// True when the law exerts rolling or twisting couples.
     pub fn has_couples(&self) -> bool {
         self.rolling != RollingKind::None || self.twisting != TwistingKind::None
