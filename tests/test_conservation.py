@@ -236,6 +236,8 @@ def test_memory_breakdown_adds_up_to_the_reported_total():
         assert b[name] == 0, name
     # no walls: the sparse wall store holds only its (empty) per-chunk buffers
     assert b["wall_contacts"] < 2 * n
+    # [R*, m*] is computed per contact from the particles, not stored per pair
+    assert not any("reduced" in name for name in b)
 
 
 def test_wall_contacts_are_stored_for_touching_particles_only():

@@ -81,11 +81,11 @@ class Engine:
         worker count (0 = all cores); results do not depend on it.
 
         Raises:
-            RuntimeError: bad header (not ``GFCKPT04``) or undecodable bytes.
+            RuntimeError: bad header (not ``GFCKPT05``) or undecodable bytes.
         """
 
     def checkpoint(self) -> bytes:
-        """The whole engine state as bytes: the magic ``GFCKPT04`` then bincode.
+        """The whole engine state as bytes: the magic ``GFCKPT05`` then bincode.
 
         This includes particles, neighbour list with contact history, walls, step,
         time, dt and the configuration (as JSON text).
@@ -153,6 +153,17 @@ class Engine:
     @property
     def threads(self) -> int:
         """Worker threads in use."""
+
+    @property
+    def lanes(self) -> bool:
+        """Whether the AVX-512 lane pass for Hertz + Mindlin may be used (default ``True``);
+        switch it off to compare with the scalar pass: the results are the same bits."""
+    @lanes.setter
+    def lanes(self, on: bool) -> None: ...
+    def lanes_apply(self) -> bool:
+        """Whether the pair pass takes the lane pass: the law is Hertz without relative
+        damping + Mindlin, one material, no reach, no rolling or fractional state, and
+        the CPU has AVX-512 (F, VL, BW, DQ)."""
 
     @property
     def step(self) -> int:

@@ -9,7 +9,8 @@ use crate::sim::Engine;
 /// Version 03: wall contacts stored sparsely (`wall_contacts::WallContacts`).
 /// Version 04: the pair history's slot 3 apart (`NeighborList::hist_s`), kept only
 /// where a law uses it.
-const MAGIC: &[u8; 8] = b"GFCKPT04";
+/// Version 05: no per-pair `[R*, m*]` (computed per contact, `neighbor::reduced_pair`).
+const MAGIC: &[u8; 8] = b"GFCKPT05";
 
 impl Engine {
     /// Serialise the whole state.

@@ -19,6 +19,22 @@ pub struct PairData {
     pub cross: V3,
 }
 
+/// `[R*, m*]` of the pair (i, j): the effective radius `R_i R_j / (R_i + R_j)` and the
+/// reduced mass `1 / (1/m_i + 1/m_j)` (a frozen particle has `1/m = 0`, so it counts as
+/// infinite mass; for two frozen particles `m_i m_j / (m_i + m_j)`). Computed per contact
+/// in the pair pass from the particle arrays, not stored per pair (16 B per listed pair
+/// that the pass would otherwise stream).
+#[inline(always)]
+pub fn reduced_pair(ri: f64, rj: f64, (imi, imj): (f64, f64), (mi, mj): (f64, f64)) -> [f64; 2] {
+    let isum = imi + imj;
+    let meff = if isum > 0.0 {
+        1.0 / isum
+    } else {
+        mi * mj / (mi + mj)
+    };
+    [ri * rj / (ri + rj), meff]
+}
+
 /// The half Verlet list in compressed rows, with a reverse index.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct NeighborList {
@@ -66,9 +82,6 @@ pub struct NeighborList {
     pub roll_hist: Vec<Hist>,
     /// Per pair rolling + twisting couple on i of the last evaluation (on j: minus it).
     pub couples: Vec<V3>,
-    /// Per pair constants: effective radius R* = R_i R_j / (R_i + R_j) and reduced mass
-    /// m* = 1 / (1/m_i + 1/m_j) (a frozen particle counts as infinite mass).
-    pub reduced: Vec<[f64; 2]>,
     /// Per pair periodic image code (see [`NeighborList::shifts`]); positions are wrapped
     /// only at rebuilds, so the image of a pair is fixed between rebuilds.
     pub shift: Vec<u8>,
@@ -596,25 +609,6 @@ impl NeighborList {
                 })
             })
             .collect();
-        let reduced: Vec<[f64; 2]> = (0..n)
-            .into_par_iter()
-            .flat_map_iter(|i| {
-                let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
-                let jv = &jv;
-                let p = &*p;
-                (s..e).map(move |k| {
-                    let j = jv[k] as usize;
-                    let (ri, rj) = (p.radius[i], p.radius[j]);
-                    let isum = p.inv_mass[i] + p.inv_mass[j];
-                    let meff = if isum > 0.0 {
-                        1.0 / isum
-                    } else {
-                        p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
-                    };
-                    [ri * rj / (ri + rj), meff]
-                })
-            })
-            .collect();
         self.row_start = row_start;
         self.j = jv;
         self.rev_pos = rev_pos;
@@ -629,7 +623,6 @@ impl NeighborList {
         }
         self.couples = vec![[0.0; 3]; roll_hist.len()];
         self.roll_hist = roll_hist;
-        self.reduced = reduced;
         self.shift = shift;
         self.rev_start = rev_start;
         self.rev_pair = rev_pair;

@@ -3,7 +3,7 @@ use crate::config::{EngineConfig, NormalKind, RollingKind, TangentialKind, Twist
 use crate::contact::{self, PairLaw};
 use crate::domain::Domain;
 use crate::error::{check_finite, check_nonneg, check_positive, Error, Result};
-use crate::neighbor::{NeighborList, PairData, GATHER_AHEAD, PREFETCH_AHEAD};
+use crate::neighbor::{reduced_pair, NeighborList, PairData, GATHER_AHEAD, PREFETCH_AHEAD};
 use crate::state::{mass_inertia, ParticleSet};
 use crate::vec3::*;
 use crate::wall::{Motion, PlaneWall};
@@ -103,6 +103,11 @@ pub struct Engine {
     /// comparisons; not part of the state (the variants give the same bits).
     #[serde(skip)]
     pub baseline_only: bool,
+    /// Use the AVX-512 lane pass for Hertz + Mindlin where it applies (see
+    /// [`Engine::lanes_apply`]); off for comparisons. Not part of the state (the same
+    /// bits either way).
+    #[serde(skip, default = "yes")]
+    pub lanes: bool,
     /// Prefetch in the pair pass and the gather: `None` where
     /// [`NeighborList::prefetch_pays`] and [`NeighborList::stream_prefetch_pays`], or
     /// forced on or off, for comparisons; not part of the state (the same bits either
@@ -126,6 +131,11 @@ mod config_as_json {
         let t = String::deserialize(d)?;
         serde_json::from_str(&t).map_err(serde::de::Error::custom)
     }
+}
+
+/// `true`, the default of [`Engine::lanes`] when a checkpoint is read back.
+fn yes() -> bool {
+    true
 }
 
 fn check_vec(key: &str, v: V3) -> Result<V3> {
@@ -268,6 +278,7 @@ impl Engine {
             row_couple: Vec::new(),
             wall_partial: Vec::new(),
             baseline_only: false,
+            lanes: true,
             prefetch: None,
             config,
         };
@@ -484,7 +495,6 @@ impl Engine {
             ("nlist.pairs", b(&nl.pairs)),
             ("nlist.hist", b(&nl.hist)),
             ("nlist.hist_s", b(&nl.hist_s)),
-            ("nlist.reduced", b(&nl.reduced)),
             ("nlist.shift", b(&nl.shift)),
             ("nlist.rev_start", b(&nl.rev_start)),
             ("nlist.rev_pair", b(&nl.rev_pair)),
@@ -879,6 +889,28 @@ impl Engine {
         Ok(open_next.then_some(next))
     }
 
+    /// Whether the pair pass takes the AVX-512 lane pass (`pair_lanes`): [`Engine::lanes`]
+    /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
+    /// implements: Hertz without relative damping + Mindlin, one material, no reach, no
+    /// rolling, twisting or fractional state. (The set-up evaluation, which does not
+    /// advance the history, always takes the scalar pass.)
+    pub fn lanes_apply(&self) -> bool {
+        if !self.lanes || self.baseline_only || !lanes_isa() || self.table.is_empty() {
+            return false;
+        }
+        let nl = &self.nlist;
+        let (nk, tk) = contact::kind_codes(&self.table[0]);
+        nk == contact::NK_HERTZ
+            && self.table[0].cn_rel == 0.0
+            && tk == contact::TK_MINDLIN
+            && self.n_mat == 1
+            && nl.reach == 0.0
+            && !nl.with_couples
+            && !nl.with_frac
+            && !nl.with_scalar
+            && crate::pair_lanes_fits(self.particles.len(), nl.j.len())
+    }
+
     /// Evaluate every force and torque at the current state.
     ///
     /// `update_history`: false for the set-up evaluation (no history increment).
@@ -890,6 +922,9 @@ impl Engine {
     /// Pass 1: particle-particle forces of every listed pair, stored per pair.
     fn compute_pair_forces(&mut self, update_history: bool) {
         let dt = if update_history { self.dt } else { 0.0 };
+        let lanes_apply = self.lanes_apply();
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = lanes_apply;
         let n = self.particles.len();
         let p = &mut self.particles;
         let nl = &mut self.nlist;
@@ -928,8 +963,8 @@ impl Engine {
             assert!(!with_couples || (nl.roll_hist.len() == total && nl.couples.len() == total));
             assert!(!nl.with_frac || nl.frac_hist.len() == total);
             assert!(p.force.len() == n && p.torque.len() == n);
+            assert!(p.mass.len() == n && p.inv_mass.len() == n);
             let with_frac = nl.with_frac;
-            let reduced = &nl.reduced;
             let shift = &nl.shift;
             let shifts = &nl.shifts;
             let (pos, vel, omega, radius) = (&p.pos[..], &p.vel[..], &p.omega[..], &p.radius[..]);
@@ -946,11 +981,12 @@ impl Engine {
                 omega,
                 radius,
                 material,
+                mass: &p.mass,
+                inv_mass: &p.inv_mass,
                 row_start,
                 jv,
                 shift,
                 shifts,
-                reduced,
                 reach: nl.reach,
                 prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
                 rev_pos,
@@ -1003,6 +1039,44 @@ impl Engine {
                 _ => by_tk!(NK_FRAC),
             };
             let parts = &parts;
+            #[cfg(target_arch = "x86_64")]
+            if update_history && lanes_apply {
+                let lc = crate::pair_lanes::LaneCtx {
+                    law: &table[0],
+                    dt,
+                    pos,
+                    vel,
+                    omega,
+                    radius,
+                    inv_mass: &p.inv_mass,
+                    row_start,
+                    jv,
+                    shift,
+                    shifts,
+                    mass: &p.mass,
+                    rev_pos,
+                    pairs: pairs_ptr.0,
+                };
+                let lc = &lc;
+                (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+                    let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                    let (a, b) = (row_start[first] as usize, row_start[last] as usize);
+                    // SAFETY: as for the scalar pass below; `lanes_isa` found AVX-512
+                    // F, VL, BW and DQ, `fits` the 32-bit lane offsets.
+                    unsafe {
+                        crate::pair_lanes::hertz_mindlin_chunk(
+                            lc,
+                            first,
+                            last,
+                            parts.touched.range(a, b),
+                            parts.hist.range(a, b),
+                            parts.force.range(first, last),
+                            parts.torque.range(first, last),
+                        )
+                    }
+                });
+                return;
+            }
             (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
                 let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                 let (a, b) = (row_start[first] as usize, row_start[last] as usize);
@@ -1230,7 +1304,8 @@ struct PairCtx<'a> {
     jv: &'a [u32],
     shift: &'a [u8],
     shifts: &'a [V3],
-    reduced: &'a [[f64; 2]],
+    mass: &'a [f64],
+    inv_mass: &'a [f64],
     reach: f64,
     /// Prefetch partners and reverse slots [`PREFETCH_AHEAD`] entries ahead.
     prefetch: bool,
@@ -1274,6 +1349,21 @@ pub fn wide_isa() -> bool {
             && std::is_x86_feature_detected!("avx2")
             && std::is_x86_feature_detected!("fma")
             && std::is_x86_feature_detected!("bmi2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Whether this CPU runs the lane pass (`pair_lanes`): [`wide_isa`] plus AVX-512 BW
+/// and DQ.
+pub fn lanes_isa() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        wide_isa()
+            && std::is_x86_feature_detected!("avx512bw")
+            && std::is_x86_feature_detected!("avx512dq")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -1336,11 +1426,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         omega,
         radius,
         material,
+        mass,
+        inv_mass,
         row_start,
         jv,
         shift,
         shifts,
-        reduced,
         reach,
         prefetch,
         rev_pos,
@@ -1369,7 +1460,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
         let mut msum = [0.0; 3];
         // plain index loop: the list arrays share one index k (chunk-local q = k - base)
-        assert!(e <= jv.len() && e <= shift.len() && e <= reduced.len());
+        assert!(e <= jv.len() && e <= shift.len());
         assert!(e - base <= chunk.len() && e - base <= hchunk.len());
         assert!(hs.as_ref().is_none_or(|s| e - base <= s.len()));
         for k in s..e {
@@ -1390,11 +1481,10 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 }
             }
             // SAFETY: bounds asserted above for the whole row.
-            let (j, sh, [reff, meff], tch, ph) = unsafe {
+            let (j, sh, tch, ph) = unsafe {
                 (
                     *jv.get_unchecked(k) as usize,
                     *shift.get_unchecked(k),
-                    *reduced.get_unchecked(k),
                     &mut *(chunk.get_unchecked_mut(q) as *mut bool),
                     &mut *(hchunk.get_unchecked_mut(q) as *mut V3),
                 )
@@ -1432,6 +1522,15 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             }
             // SAFETY: as above.
             let (vj, wj) = unsafe { (*vel.get_unchecked(j), *omega.get_unchecked(j)) };
+            // SAFETY: as above; `mass` and `inv_mass` have n entries, as `pos`.
+            let [reff, meff] = unsafe {
+                reduced_pair(
+                    ri,
+                    rj,
+                    (inv_mass[i], *inv_mass.get_unchecked(j)),
+                    (mass[i], *mass.get_unchecked(j)),
+                )
+            };
             // one material (the usual case): no per-pair material lookup
             let matj = if nm == 1 {
                 0

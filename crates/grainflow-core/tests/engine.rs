@@ -274,16 +274,16 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
 }
 
 /// The AVX-512 variants of the pair and gather passes (`pair_chunk_wide`,
-/// `gather_chunk_wide`), and the passes with their prefetches forced on, give the same
-/// bits as the baseline passes: a dense polydisperse
-/// lattice on a floor under gravity (Hertz without relative damping + Mindlin, the
-/// LAMMPS gran/hertz/history model), stirred by random velocities, with many sticking
-/// and sliding contacts. On a CPU without AVX-512 the first two runs take the baseline
-/// pass (and the test says so).
+/// `gather_chunk_wide`), the AVX-512 lane pass (`pair_lanes`), and the passes with their
+/// prefetches forced on, give the same bits as the baseline passes: a dense polydisperse
+/// lattice on a floor under gravity, periodic in x and y (Hertz without relative damping
+/// and Mindlin, the LAMMPS gran/hertz/history model), stirred by random velocities, with
+/// many sticking and sliding contacts that form and end. On a CPU without AVX-512 every
+/// run takes the baseline passes (and the test says so).
 #[test]
 fn wide_passes_match_the_baseline_bit_for_bit() {
     let (m, a) = (8usize, 1.0e-3);
-    let run = |baseline: bool, prefetch: bool| {
+    let run = |baseline: bool, prefetch: bool, lanes: bool| {
         let l = m as f64 * a;
         let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
         c.gravity = [0.0, 0.0, -9.81];
@@ -311,11 +311,19 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
                 .push([0.2 * (lcg(&mut s) - 0.5), 0.2 * (lcg(&mut s) - 0.5), -0.1]);
             np.angular_velocity.push([0.0; 3]);
             np.material.push(0);
-            np.frozen.push(false);
+            // the bottom layer frozen: frozen pairs that touch take the lane pass's
+            // scalar branch (their m* has the other formula)
+            np.frozen.push(z == 0);
         }
         e.add_particles(np).unwrap();
         e.baseline_only = baseline;
         e.prefetch = Some(prefetch);
+        e.lanes = lanes;
+        // the lane pass takes this law wherever the CPU has AVX-512 BW and DQ
+        assert_eq!(
+            e.lanes_apply(),
+            lanes && !baseline && grainflow_core::sim::lanes_isa()
+        );
         // the most contacts seen at once, and the steps with a contact sliding somewhere
         let mut most = 0;
         for _ in 0..8 {
@@ -324,7 +332,7 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         }
         (e, most)
     };
-    let (a, most) = run(true, false);
+    let (a, most) = run(true, false, false);
     assert!(most > 500, "too few contacts: {most}");
     // left to itself, a bed this small (512 particles) prefetches in neither pass, and
     // the L2 size read from the system is plausible
@@ -335,7 +343,15 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
     );
     assert!(!a.nlist.prefetch_pays() && !a.nlist.stream_prefetch_pays());
     assert!(a.nlist.mean_reach_ahead > 0.0);
-    for (b, _) in [run(false, false), run(false, true), run(true, true)] {
+    // the wide scalar pass (with and without prefetch), the lane pass, and the baseline
+    // with prefetch
+    let others = [
+        run(false, false, false),
+        run(false, true, false),
+        run(false, false, true),
+        run(true, true, true),
+    ];
+    for (b, _) in others {
         assert_eq!(a.particles.pos, b.particles.pos);
         assert_eq!(a.particles.vel, b.particles.vel);
         assert_eq!(a.particles.omega, b.particles.omega);
@@ -343,7 +359,7 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         assert_eq!(a.observables(), b.observables());
     }
     if !grainflow_core::sim::wide_isa() {
-        eprintln!("no AVX-512 on this CPU: both runs used the baseline passes");
+        eprintln!("no AVX-512 on this CPU: all runs used the baseline passes");
     }
 }
 

@@ -118,6 +118,21 @@ impl Engine {
     fn threads(&self) -> usize {
         self.inner.threads()
     }
+
+    /// Whether the AVX-512 lane pass may be used (default true; the same bits either way).
+    #[getter]
+    fn lanes(&self) -> bool {
+        self.inner.lanes
+    }
+    #[setter]
+    fn set_lanes(&mut self, on: bool) {
+        self.inner.lanes = on;
+    }
+
+    /// Whether the next pair pass takes the AVX-512 lane pass (this law, this CPU).
+    fn lanes_apply(&self) -> bool {
+        self.inner.lanes_apply()
+    }
     /// Steps done.
     #[getter]
     fn step(&self) -> u64 {

@@ -1,0 +1,533 @@
+//! The pair pass in AVX-512 lanes for the most common law: Hertz without relative
+//! damping plus the Mindlin history spring (the LAMMPS `gran/hertz/history` model), one
+//! material, no reach, no rolling or fractional state.
+//!
+//! The scalar pass ([`crate::sim`]'s `pair_chunk`) evaluates one contact at a time, and
+//! each contact is a chain of long-latency operations (`sqrt(r²)`, `1/r`, the history
+//! rotation's division and square root, the spring's square root, the Coulomb cap) that
+//! the out-of-order window overlaps only with the next contact or two. Here the rows of a
+//! chunk are scanned eight list entries at a time; the touching pairs are compressed into
+//! a queue, and the contact law runs on eight queued contacts at once, so eight chains
+//! advance together.
+//!
+//! The lanes do the scalar code's operations in its order, without fused multiply-adds
+//! and with the same IEEE square roots and divisions, so every lane's result is the
+//! scalar result to the bit. `[R*, m*]` is computed from the particles as in the scalar
+//! pass ([`reduced_pair`]). The few contacts whose scalar code takes a rare branch (a pair
+//! whose `r` rounds to `R_i + R_j`, a history almost along the normal, two frozen
+//! particles) are handed to the scalar code ([`contact_scalar`]). The results are then
+//! retired in list order: history, the pair's slot in `pairs`, and the row sums, which
+//! add the same numbers in the same order as the scalar pass.
+//!
+//! The gain is smaller than the lane count suggests (about 10 % of the pair pass on the
+//! 80k bench, see `docs/decisions/deterministic-forces.md`): the pass streams about
+//! 600 B per particle and step, and on this project's machine that traffic, not the
+//! arithmetic, sets most of its time.
+
+use crate::contact::{self, PairLaw, NK_HERTZ_ABS, TK_MINDLIN};
+use crate::neighbor::{reduced_pair, NeighborList, PairData};
+use crate::vec3::*;
+use std::arch::x86_64::*;
+
+/// Read-only inputs of the lane pass: the particles' arrays (by slot) and the list's
+/// (by pair), as the scalar pass reads them, and the pair slots it writes.
+pub(crate) struct LaneCtx<'a> {
+    /// The one pair law.
+    pub law: &'a PairLaw,
+    /// Time step (the history increment is `v_t dt`).
+    pub dt: f64,
+    pub pos: &'a [V3],
+    pub vel: &'a [V3],
+    pub omega: &'a [V3],
+    pub radius: &'a [f64],
+    pub inv_mass: &'a [f64],
+    pub row_start: &'a [u32],
+    pub jv: &'a [u32],
+    pub shift: &'a [u8],
+    pub shifts: &'a [V3],
+    pub mass: &'a [f64],
+    pub rev_pos: &'a [u32],
+    pub pairs: *mut PairData,
+}
+
+// SAFETY: the only raw pointer, `pairs`, is written by chunks at disjoint slots (the
+// reverse index is a bijection and each pair belongs to one chunk), as in the scalar pass.
+unsafe impl Sync for LaneCtx<'_> {}
+
+/// Queue capacity: the scan fills it row by row and the kernel empties it once it holds
+/// [`FLUSH`] or more contacts (a branch that is almost never taken, so it is predicted),
+/// eight at a time.
+const QCAP: usize = 256;
+/// The fill level at which the queue is emptied (a row adds at most eight per scan step,
+/// so a row of any length fits: the check runs after every step of eight).
+const FLUSH: usize = QCAP - 8;
+
+/// The touching pairs waiting for the contact kernel (structure of arrays).
+#[repr(C, align(64))]
+struct Queue {
+    k: [u32; QCAP],
+    i: [u32; QCAP],
+    j: [u32; QCAP],
+    dx: [f64; QCAP],
+    dy: [f64; QCAP],
+    dz: [f64; QCAP],
+    r2: [f64; QCAP],
+    rs: [f64; QCAP],
+    len: usize,
+}
+
+/// One contact the scalar way (the scalar pass's code for this law, to the bit): the
+/// pair data, the new tangential history in `ph`, and whether the pair adds its `cross`
+/// to the row's torque sum (a pair in reach but apart does not).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn contact_scalar(
+    law: &PairLaw,
+    dt: f64,
+    dx: V3,
+    r2: f64,
+    rs: f64,
+    (vi, vj, wi, wj): (V3, V3, V3, V3),
+    (ri, rj): (f64, f64),
+    [reff, meff]: [f64; 2],
+    ph: &mut V3,
+) -> (PairData, bool) {
+    let r = r2.sqrt();
+    let u = 1.0 / r;
+    let nrm = scale(dx, u);
+    let delta = rs - r;
+    if delta <= 0.0 {
+        let (fa, _) = contact::apart(law, delta, reff, false);
+        *ph = [0.0; 3];
+        let pd = PairData {
+            force: scale(nrm, -fa),
+            cross: [0.0; 3],
+        };
+        return (pd, false);
+    }
+    let vij = sub(vi, vj);
+    let wsum = add(scale(wi, ri), scale(wj, rj));
+    let (cw, a) = (cross(wsum, dx), dot(vij, dx));
+    let vn = a * u;
+    let vrel = sub(vij, scale(cw, u));
+    let vt = sub(vrel, scale(nrm, vn));
+    let mut h = [ph[0], ph[1], ph[2], 0.0];
+    let xi = contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2);
+    let cf = contact::evaluate_k::<NK_HERTZ_ABS, TK_MINDLIN>(
+        law,
+        delta,
+        xi,
+        (vn, vt),
+        meff,
+        reff,
+        &mut h,
+        dt,
+        0.0,
+    );
+    *ph = [h[0], h[1], h[2]];
+    let pd = PairData {
+        force: add(scale(nrm, cf.fn_mag), cf.ft),
+        cross: cross(nrm, cf.ft),
+    };
+    (pd, true)
+}
+
+/// The running row sums of the retire step.
+struct Sums {
+    row: usize,
+    f: V3,
+    c: V3,
+}
+
+/// The pair pass over the rows `first..last` (one chunk) in lanes.
+///
+/// `touched` and `hist` are the chunk's slices of the per-pair arrays (index `k - base`,
+/// `base = row_start[first]`); `fsums`/`csums` its rows' sums (index `i - first`).
+///
+/// # Safety
+/// The CPU has AVX-512 F, VL, BW and DQ; [`fits`] holds; the chunk alone owns its rows,
+/// their pairs and their slots in `pairs` (as in the scalar pass); every `j` and shift
+/// code of the list is valid.
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn hertz_mindlin_chunk(
+    c: &LaneCtx<'_>,
+    first: usize,
+    last: usize,
+    touched: &mut [bool],
+    hist: &mut [V3],
+    fsums: &mut [V3],
+    csums: &mut [V3],
+) {
+    let base = c.row_start[first] as usize;
+    let end = c.row_start[last] as usize;
+    assert!(end - base <= touched.len() && end - base <= hist.len());
+    assert!(end <= c.jv.len() && end <= c.shift.len());
+    assert!(fsums.len() >= last - first && csums.len() >= last - first);
+    assert!(c.shifts.len() == 27);
+    // rows without a contact keep these zeros; the others are written by the retire
+    fsums[..last - first].fill([0.0; 3]);
+    csums[..last - first].fill([0.0; 3]);
+    let mut q = Queue {
+        k: [0; QCAP],
+        i: [0; QCAP],
+        j: [0; QCAP],
+        dx: [0.0; QCAP],
+        dy: [0.0; QCAP],
+        dz: [0.0; QCAP],
+        r2: [0.0; QCAP],
+        rs: [0.0; QCAP],
+        len: 0,
+    };
+    let mut sums = Sums {
+        row: usize::MAX,
+        f: [0.0; 3],
+        c: [0.0; 3],
+    };
+    let posp = c.pos.as_ptr() as *const f64;
+    let radp = c.radius.as_ptr();
+    let shp = c.shifts.as_ptr() as *const f64;
+    let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let three = _mm256_set1_epi32(3);
+    let no_shift = _mm256_set1_epi32(NeighborList::NO_SHIFT as i32);
+    let zero = _mm512_setzero_pd();
+    for i in first..last {
+        let (s, e) = (c.row_start[i] as usize, c.row_start[i + 1] as usize);
+        if s == e {
+            continue;
+        }
+        let xi = c.pos[i];
+        let (xx, xy, xz) = (
+            _mm512_set1_pd(xi[0]),
+            _mm512_set1_pd(xi[1]),
+            _mm512_set1_pd(xi[2]),
+        );
+        let ri = _mm512_set1_pd(c.radius[i]);
+        let iv = _mm256_set1_epi32(i as i32);
+        let mut k0 = s;
+        while k0 < e {
+            let m: __mmask8 = if e - k0 >= 8 {
+                0xff
+            } else {
+                (1u8 << (e - k0)) - 1
+            };
+            let jj = _mm256_maskz_loadu_epi32(m, c.jv.as_ptr().add(k0) as *const i32);
+            let j3 = _mm256_mullo_epi32(jj, three);
+            let gx = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp);
+            let gy = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp.add(1));
+            let gz = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp.add(2));
+            let rj = _mm512_mask_i32gather_pd::<8>(zero, m, jj, radp);
+            let mut dx = _mm512_sub_pd(xx, gx);
+            let mut dy = _mm512_sub_pd(xy, gy);
+            let mut dz = _mm512_sub_pd(xz, gz);
+            let sh = _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(
+                m as __mmask16,
+                c.shift.as_ptr().add(k0) as *const i8,
+            ));
+            let ms = _mm256_mask_cmpneq_epi32_mask(m, sh, no_shift);
+            if ms != 0 {
+                let s3 = _mm256_mullo_epi32(sh, three);
+                let sx = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp);
+                let sy = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp.add(1));
+                let sz = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp.add(2));
+                dx = _mm512_mask_sub_pd(dx, ms, dx, sx);
+                dy = _mm512_mask_sub_pd(dy, ms, dy, sy);
+                dz = _mm512_mask_sub_pd(dz, ms, dz, sz);
+            }
+            let r2 = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let rs = _mm512_add_pd(ri, rj);
+            // the scalar test is `r2 >= rs * rs` for apart, so NaN counts as touching
+            let t = _mm512_mask_cmp_pd_mask::<_CMP_NGE_UQ>(m, r2, _mm512_mul_pd(rs, rs));
+            let tp = touched.as_mut_ptr().add(k0 - base) as *mut i8;
+            let was = _mm_mask_test_epi8_mask(
+                m as __mmask16,
+                _mm_maskz_loadu_epi8(m as __mmask16, tp),
+                _mm_set1_epi8(-1),
+            ) as __mmask8;
+            let ended = was & !t;
+            if ended != 0 {
+                // contacts that ended since the last step: clear what they left
+                let mut b = ended;
+                while b != 0 {
+                    let l = b.trailing_zeros() as usize;
+                    b &= b - 1;
+                    let k = k0 + l;
+                    touched[k - base] = false;
+                    hist[k - base] = [0.0; 3];
+                    *c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
+                }
+            }
+            if t != 0 {
+                _mm_mask_storeu_epi8(tp, t as __mmask16, _mm_set1_epi8(1));
+                let n = q.len;
+                let kv = _mm256_add_epi32(_mm256_set1_epi32(k0 as i32), lane);
+                _mm256_storeu_si256(
+                    q.k.as_mut_ptr().add(n) as *mut __m256i,
+                    _mm256_maskz_compress_epi32(t, kv),
+                );
+                _mm256_storeu_si256(
+                    q.i.as_mut_ptr().add(n) as *mut __m256i,
+                    _mm256_maskz_compress_epi32(t, iv),
+                );
+                _mm256_storeu_si256(
+                    q.j.as_mut_ptr().add(n) as *mut __m256i,
+                    _mm256_maskz_compress_epi32(t, jj),
+                );
+                _mm512_storeu_pd(q.dx.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dx));
+                _mm512_storeu_pd(q.dy.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dy));
+                _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
+                _mm512_storeu_pd(q.r2.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, r2));
+                _mm512_storeu_pd(q.rs.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, rs));
+                q.len = n + t.count_ones() as usize;
+                if q.len >= FLUSH {
+                    flush(c, &mut q, false, base, first, hist, fsums, csums, &mut sums);
+                }
+            }
+            k0 += 8;
+        }
+    }
+    flush(c, &mut q, true, base, first, hist, fsums, csums, &mut sums);
+}
+
+/// Run the kernel on the queue's full batches of eight (with `all`, also on the last,
+/// partial one) and move what is left to the front.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn flush(
+    c: &LaneCtx<'_>,
+    q: &mut Queue,
+    all: bool,
+    base: usize,
+    first: usize,
+    hist: &mut [V3],
+    fsums: &mut [V3],
+    csums: &mut [V3],
+    sums: &mut Sums,
+) {
+    let full = q.len / 8 * 8;
+    let mut o = 0;
+    while o < full {
+        kernel(c, q, o, 0xff, base, first, hist, fsums, csums, sums);
+        o += 8;
+    }
+    let rest = q.len - full;
+    if all {
+        if rest > 0 {
+            let m = ((1u16 << rest) - 1) as __mmask8;
+            kernel(c, q, full, m, base, first, hist, fsums, csums, sums);
+        }
+        q.len = 0;
+    } else {
+        for l in 0..rest {
+            q.k[l] = q.k[full + l];
+            q.i[l] = q.i[full + l];
+            q.j[l] = q.j[full + l];
+            q.dx[l] = q.dx[full + l];
+            q.dy[l] = q.dy[full + l];
+            q.dz[l] = q.dz[full + l];
+            q.r2[l] = q.r2[full + l];
+            q.rs[l] = q.rs[full + l];
+        }
+        q.len = rest;
+    }
+}
+
+/// The contact law on queue entries 0..8 (lanes in `m`), then their retire in order.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn kernel(
+    c: &LaneCtx<'_>,
+    q: &Queue,
+    o: usize,
+    m: __mmask8,
+    base: usize,
+    first: usize,
+    hist: &mut [V3],
+    fsums: &mut [V3],
+    csums: &mut [V3],
+    sums: &mut Sums,
+) {
+    let law = c.law;
+    let zero = _mm512_setzero_pd();
+    let three = _mm256_set1_epi32(3);
+    let ld = |a: &[f64; QCAP]| _mm512_load_pd(a.as_ptr().add(o));
+    let (dx, dy, dz, r2, rs) = (ld(&q.dx), ld(&q.dy), ld(&q.dz), ld(&q.r2), ld(&q.rs));
+    let kv = _mm256_load_si256(q.k.as_ptr().add(o) as *const __m256i);
+    let iv = _mm256_load_si256(q.i.as_ptr().add(o) as *const __m256i);
+    let jv = _mm256_load_si256(q.j.as_ptr().add(o) as *const __m256i);
+    let (i3, j3) = (_mm256_mullo_epi32(iv, three), _mm256_mullo_epi32(jv, three));
+    let q3 = _mm256_mullo_epi32(_mm256_sub_epi32(kv, _mm256_set1_epi32(base as i32)), three);
+    let vp = c.vel.as_ptr() as *const f64;
+    let wp = c.omega.as_ptr() as *const f64;
+    let rp = c.radius.as_ptr();
+    let imp = c.inv_mass.as_ptr();
+    let hp = hist.as_ptr() as *const f64;
+    macro_rules! g {
+        ($idx:expr, $p:expr) => {
+            _mm512_mask_i32gather_pd::<8>(zero, m, $idx, $p)
+        };
+    }
+    let (vix, viy, viz) = (g!(i3, vp), g!(i3, vp.add(1)), g!(i3, vp.add(2)));
+    let (vjx, vjy, vjz) = (g!(j3, vp), g!(j3, vp.add(1)), g!(j3, vp.add(2)));
+    let (wix, wiy, wiz) = (g!(i3, wp), g!(i3, wp.add(1)), g!(i3, wp.add(2)));
+    let (wjx, wjy, wjz) = (g!(j3, wp), g!(j3, wp.add(1)), g!(j3, wp.add(2)));
+    let (ri, rj) = (g!(iv, rp), g!(jv, rp));
+    let (imi, imj) = (g!(iv, imp), g!(jv, imp));
+    let (hx, hy, hz) = (g!(q3, hp), g!(q3, hp.add(1)), g!(q3, hp.add(2)));
+
+    use std::arch::x86_64::{_mm512_add_pd as ad, _mm512_mul_pd as mu, _mm512_sub_pd as sb};
+    let one = _mm512_set1_pd(1.0);
+    // [R*, m*] as the list build computes them (`NeighborList::rebuild`): read from the
+    // particles instead of the 16 B per pair, which the pass then does not stream
+    let reff = _mm512_div_pd(mu(ri, rj), ad(ri, rj));
+    let isum = ad(imi, imj);
+    let meff = _mm512_div_pd(one, isum);
+    // two frozen particles: the build's other formula, in the scalar code
+    let frozen = _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(isum, zero);
+    // the normal
+    let r = _mm512_sqrt_pd(r2);
+    let u = _mm512_div_pd(one, r);
+    let (nx, ny, nz) = (mu(dx, u), mu(dy, u), mu(dz, u));
+    let delta = sb(rs, r);
+    // relative velocity of the contact points
+    let (vx, vy, vz) = (sb(vix, vjx), sb(viy, vjy), sb(viz, vjz));
+    let (sx, sy, sz) = (
+        ad(mu(wix, ri), mu(wjx, rj)),
+        ad(mu(wiy, ri), mu(wjy, rj)),
+        ad(mu(wiz, ri), mu(wjz, rj)),
+    );
+    let cwx = sb(mu(sy, dz), mu(sz, dy));
+    let cwy = sb(mu(sz, dx), mu(sx, dz));
+    let cwz = sb(mu(sx, dy), mu(sy, dx));
+    let a = ad(ad(mu(vx, dx), mu(vy, dy)), mu(vz, dz));
+    let vn = mu(a, u);
+    let (rx, ry, rz) = (sb(vx, mu(cwx, u)), sb(vy, mu(cwy, u)), sb(vz, mu(cwz, u)));
+    let (tx, ty, tz) = (sb(rx, mu(nx, vn)), sb(ry, mu(ny, vn)), sb(rz, mu(nz, vn)));
+    // the history rotated into the tangent plane (spring::rotate_dx)
+    let hd = ad(ad(mu(hx, dx), mu(hy, dy)), mu(hz, dz));
+    let h2 = ad(ad(mu(hx, hx), mu(hy, hy)), mu(hz, hz));
+    let cc = _mm512_div_pd(hd, r2);
+    let (x0, y0, z0) = (sb(hx, mu(dx, cc)), sb(hy, mu(dy, cc)), sb(hz, mu(dz, cc)));
+    let aa = mu(h2, r2);
+    let den = sb(aa, mu(hd, hd));
+    let good = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(den, mu(_mm512_set1_pd(1.0e-6), aa));
+    let fac = _mm512_sqrt_pd(_mm512_div_pd(aa, den));
+    let hd0 = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(hd, zero);
+    let xi_x = _mm512_mask_blend_pd(hd0, mu(x0, fac), hx);
+    let xi_y = _mm512_mask_blend_pd(hd0, mu(y0, fac), hy);
+    let xi_z = _mm512_mask_blend_pd(hd0, mu(z0, fac), hz);
+    // lanes for the scalar code: apart after rounding, or the rotation's rescale branch
+    let apart = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(delta, zero);
+    let slow = m & (apart | (!hd0 & !good) | frozen);
+    // Hertz without relative damping (normal::hertz::force_abs)
+    let sq = _mm512_sqrt_pd(mu(reff, delta));
+    let kn = _mm512_set1_pd(law.kn);
+    let frep = _mm512_max_pd(
+        sb(
+            mu(mu(kn, sq), delta),
+            mu(mu(mu(_mm512_set1_pd(law.cn_abs), meff), sq), vn),
+        ),
+        zero,
+    );
+    let fnm = sb(frep, _mm512_set1_pd(law.coh));
+    let fcap = mu(_mm512_set1_pd(law.mu), _mm512_max_pd(frep, zero));
+    // Mindlin (tangential::spring::force)
+    let kt = mu(_mm512_set1_pd(law.kt), sq);
+    let ct = mu(mu(_mm512_set1_pd(law.ct), meff), sq);
+    let dtv = _mm512_set1_pd(c.dt);
+    let (ex, ey, ez) = (
+        ad(xi_x, mu(tx, dtv)),
+        ad(xi_y, mu(ty, dtv)),
+        ad(xi_z, mu(tz, dtv)),
+    );
+    // -k_t, exact (a sign flip)
+    let nkt = _mm512_xor_pd(kt, _mm512_set1_pd(-0.0));
+    let (fx, fy, fz) = (
+        sb(mu(nkt, ex), mu(ct, tx)),
+        sb(mu(nkt, ey), mu(ct, ty)),
+        sb(mu(nkt, ez), mu(ct, tz)),
+    );
+    let f2 = ad(ad(mu(fx, fx), mu(fy, fy)), mu(fz, fz));
+    let slide = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(f2, mu(fcap, fcap));
+    let (mut fx, mut fy, mut fz) = (fx, fy, fz);
+    let (mut ex, mut ey, mut ez) = (ex, ey, ez);
+    if slide & m != 0 {
+        let s = _mm512_div_pd(fcap, _mm512_sqrt_pd(f2));
+        let (gx, gy, gz) = (mu(fx, s), mu(fy, s), mu(fz, s));
+        let ik = _mm512_div_pd(_mm512_set1_pd(-1.0), kt);
+        let kpos = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(kt, zero);
+        let bx = _mm512_maskz_mov_pd(kpos, mu(ad(gx, mu(tx, ct)), ik));
+        let by = _mm512_maskz_mov_pd(kpos, mu(ad(gy, mu(ty, ct)), ik));
+        let bz = _mm512_maskz_mov_pd(kpos, mu(ad(gz, mu(tz, ct)), ik));
+        fx = _mm512_mask_blend_pd(slide, fx, gx);
+        fy = _mm512_mask_blend_pd(slide, fy, gy);
+        fz = _mm512_mask_blend_pd(slide, fz, gz);
+        ex = _mm512_mask_blend_pd(slide, ex, bx);
+        ey = _mm512_mask_blend_pd(slide, ey, by);
+        ez = _mm512_mask_blend_pd(slide, ez, bz);
+    }
+    // the pair data: F = n F_n + F_t and n x F_t
+    let px = ad(mu(nx, fnm), fx);
+    let py = ad(mu(ny, fnm), fy);
+    let pz = ad(mu(nz, fnm), fz);
+    let cx = sb(mu(ny, fz), mu(nz, fy));
+    let cy = sb(mu(nz, fx), mu(nx, fz));
+    let cz = sb(mu(nx, fy), mu(ny, fx));
+
+    #[repr(C, align(64))]
+    struct Out([[f64; 8]; 9]);
+    let mut out = Out([[0.0; 8]; 9]);
+    for (slot, v) in out.0.iter_mut().zip([px, py, pz, cx, cy, cz, ex, ey, ez]) {
+        _mm512_store_pd(slot.as_mut_ptr(), v);
+    }
+    let ov = &out.0;
+    let n = m.count_ones() as usize;
+    for l in 0..n {
+        let e = o + l;
+        let k = q.k[e] as usize;
+        let i = q.i[e] as usize;
+        let hq = k - base;
+        let (pd, adds_cross) = if slow & (1 << l) != 0 {
+            let j = q.j[e] as usize;
+            contact_scalar(
+                law,
+                c.dt,
+                [q.dx[e], q.dy[e], q.dz[e]],
+                q.r2[e],
+                q.rs[e],
+                (c.vel[i], c.vel[j], c.omega[i], c.omega[j]),
+                (c.radius[i], c.radius[j]),
+                reduced_pair(
+                    c.radius[i],
+                    c.radius[j],
+                    (c.inv_mass[i], c.inv_mass[j]),
+                    (c.mass[i], c.mass[j]),
+                ),
+                hist.get_unchecked_mut(hq),
+            )
+        } else {
+            *hist.get_unchecked_mut(hq) = [ov[6][l], ov[7][l], ov[8][l]];
+            (
+                PairData {
+                    force: [ov[0][l], ov[1][l], ov[2][l]],
+                    cross: [ov[3][l], ov[4][l], ov[5][l]],
+                },
+                true,
+            )
+        };
+        *c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) = pd;
+        // the row sums start from zero (+0.0) at each row, as in the scalar pass: the
+        // running sums are masked to zero where the row changes (no branch)
+        let keep = ((i == sums.row) as u64).wrapping_neg();
+        sums.row = i;
+        let z = |x: f64| f64::from_bits(x.to_bits() & keep);
+        sums.f = add([z(sums.f[0]), z(sums.f[1]), z(sums.f[2])], pd.force);
+        let cz = [z(sums.c[0]), z(sums.c[1]), z(sums.c[2])];
+        sums.c = if adds_cross { add(cz, pd.cross) } else { cz };
+        *fsums.get_unchecked_mut(i - first) = sums.f;
+        *csums.get_unchecked_mut(i - first) = sums.c;
+    }
+}
