@@ -162,8 +162,9 @@ class Engine:
     def lanes(self, on: bool) -> None: ...
     def lanes_apply(self) -> bool:
         """Whether the pair pass takes the lane pass: the law is Hertz without relative
-        damping + Mindlin, one material, no reach, no rolling or fractional state, and
-        the CPU has AVX-512 (F, VL, BW, DQ)."""
+        damping + Mindlin, one material, no reach, no rolling or fractional state; the
+        CPU has AVX-512 (F, VL, BW, DQ); and the bed's list window fits the cache (on
+        larger beds the scalar pass with its prefetch is faster)."""
 
     @property
     def step(self) -> int:

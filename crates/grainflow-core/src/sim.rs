@@ -892,8 +892,9 @@ impl Engine {
     /// Whether the pair pass takes the AVX-512 lane pass (`pair_lanes`): [`Engine::lanes`]
     /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
     /// implements: Hertz without relative damping + Mindlin, one material, no reach, no
-    /// rolling, twisting or fractional state. (The set-up evaluation, which does not
-    /// advance the history, always takes the scalar pass.)
+    /// rolling, twisting or fractional state; and the pass does not prefetch (the bed's
+    /// list window fits the cache, [`NeighborList::prefetch_pays`]). The set-up
+    /// evaluation, which does not advance the history, always takes the scalar pass.
     pub fn lanes_apply(&self) -> bool {
         if !self.lanes || self.baseline_only || !lanes_isa() || self.table.is_empty() {
             return false;
@@ -909,6 +910,9 @@ impl Engine {
             && !nl.with_frac
             && !nl.with_scalar
             && crate::pair_lanes_fits(self.particles.len(), nl.j.len())
+            // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
+            // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass)
+            && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays())
     }
 
     /// Evaluate every force and torque at the current state.

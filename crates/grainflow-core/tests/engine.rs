@@ -319,10 +319,11 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         e.baseline_only = baseline;
         e.prefetch = Some(prefetch);
         e.lanes = lanes;
-        // the lane pass takes this law wherever the CPU has AVX-512 BW and DQ
+        // the lane pass takes this law wherever the CPU has AVX-512 BW and DQ and the
+        // pass does not prefetch
         assert_eq!(
             e.lanes_apply(),
-            lanes && !baseline && grainflow_core::sim::lanes_isa()
+            lanes && !baseline && !prefetch && grainflow_core::sim::lanes_isa()
         );
         // the most contacts seen at once, and the steps with a contact sliding somewhere
         let mut most = 0;
