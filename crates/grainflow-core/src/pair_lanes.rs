@@ -132,11 +132,11 @@ fn contact_scalar(
     (pd, true)
 }
 
-/// The running row sums of the retire step.
+/// The running row sums of the retire step (lanes x, y, z; the fourth stays +0).
 struct Sums {
     row: usize,
-    f: V3,
-    c: V3,
+    f: __m256d,
+    c: __m256d,
 }
 
 /// The pair pass over the rows `first..last` (one chunk) in lanes.
@@ -181,8 +181,8 @@ pub(crate) unsafe fn hertz_mindlin_chunk(
     };
     let mut sums = Sums {
         row: usize::MAX,
-        f: [0.0; 3],
-        c: [0.0; 3],
+        f: _mm256_setzero_pd(),
+        c: _mm256_setzero_pd(),
     };
     let posp = c.pos.as_ptr() as *const f64;
     let radp = c.radius.as_ptr();
@@ -485,14 +485,20 @@ unsafe fn kernel(
     }
     let ov = &out.0;
     let n = m.count_ones() as usize;
+    // each record is written with 256-bit stores of three lanes (masked): two per pair
+    // slot, one for the history and one per row sum, instead of 15 scalar stores per
+    // contact (fewer entries in the store buffer while the slots' lines are fetched)
+    const XYZ: __mmask8 = 0b0111;
+    let v3 = |a: V3| _mm256_setr_pd(a[0], a[1], a[2], 0.0);
     for l in 0..n {
         let e = o + l;
         let k = q.k[e] as usize;
         let i = q.i[e] as usize;
         let hq = k - base;
-        let (pd, adds_cross) = if slow & (1 << l) != 0 {
+        let hp = hist.as_mut_ptr().add(hq) as *mut f64;
+        let (fv, cv, adds_cross) = if slow & (1 << l) != 0 {
             let j = q.j[e] as usize;
-            contact_scalar(
+            let (pd, adds) = contact_scalar(
                 law,
                 c.dt,
                 [q.dx[e], q.dy[e], q.dz[e]],
@@ -507,27 +513,31 @@ unsafe fn kernel(
                     (c.mass[i], c.mass[j]),
                 ),
                 hist.get_unchecked_mut(hq),
-            )
+            );
+            (v3(pd.force), v3(pd.cross), adds)
         } else {
-            *hist.get_unchecked_mut(hq) = [ov[6][l], ov[7][l], ov[8][l]];
+            _mm256_mask_storeu_pd(hp, XYZ, v3([ov[6][l], ov[7][l], ov[8][l]]));
             (
-                PairData {
-                    force: [ov[0][l], ov[1][l], ov[2][l]],
-                    cross: [ov[3][l], ov[4][l], ov[5][l]],
-                },
+                v3([ov[0][l], ov[1][l], ov[2][l]]),
+                v3([ov[3][l], ov[4][l], ov[5][l]]),
                 true,
             )
         };
-        *c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) = pd;
+        let slot = c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) as *mut f64;
+        _mm256_mask_storeu_pd(slot, XYZ, fv);
+        _mm256_mask_storeu_pd(slot.add(3), XYZ, cv);
         // the row sums start from zero (+0.0) at each row, as in the scalar pass: the
         // running sums are masked to zero where the row changes (no branch)
-        let keep = ((i == sums.row) as u64).wrapping_neg();
+        let keep = _mm256_castsi256_pd(_mm256_set1_epi64x(((i == sums.row) as i64).wrapping_neg()));
         sums.row = i;
-        let z = |x: f64| f64::from_bits(x.to_bits() & keep);
-        sums.f = add([z(sums.f[0]), z(sums.f[1]), z(sums.f[2])], pd.force);
-        let cz = [z(sums.c[0]), z(sums.c[1]), z(sums.c[2])];
-        sums.c = if adds_cross { add(cz, pd.cross) } else { cz };
-        *fsums.get_unchecked_mut(i - first) = sums.f;
-        *csums.get_unchecked_mut(i - first) = sums.c;
+        sums.f = _mm256_add_pd(_mm256_and_pd(sums.f, keep), fv);
+        let cz = _mm256_and_pd(sums.c, keep);
+        sums.c = if adds_cross {
+            _mm256_add_pd(cz, cv)
+        } else {
+            cz
+        };
+        _mm256_mask_storeu_pd(fsums.as_mut_ptr().add(i - first) as *mut f64, XYZ, sums.f);
+        _mm256_mask_storeu_pd(csums.as_mut_ptr().add(i - first) as *mut f64, XYZ, sums.c);
     }
 }
