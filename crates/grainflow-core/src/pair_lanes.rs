@@ -71,8 +71,6 @@ struct Queue {
     dx: [f64; QCAP],
     dy: [f64; QCAP],
     dz: [f64; QCAP],
-    r2: [f64; QCAP],
-    rs: [f64; QCAP],
     len: usize,
 }
 
@@ -175,8 +173,6 @@ pub(crate) unsafe fn hertz_mindlin_chunk(
         dx: [0.0; QCAP],
         dy: [0.0; QCAP],
         dz: [0.0; QCAP],
-        r2: [0.0; QCAP],
-        rs: [0.0; QCAP],
         len: 0,
     };
     let mut sums = Sums {
@@ -260,8 +256,11 @@ pub(crate) unsafe fn hertz_mindlin_chunk(
                     *c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
                 }
             }
+            let formed = t & !was;
+            if formed != 0 {
+                _mm_mask_storeu_epi8(tp, formed as __mmask16, _mm_set1_epi8(1));
+            }
             if t != 0 {
-                _mm_mask_storeu_epi8(tp, t as __mmask16, _mm_set1_epi8(1));
                 let n = q.len;
                 let kv = _mm256_add_epi32(_mm256_set1_epi32(k0 as i32), lane);
                 _mm256_storeu_si256(
@@ -279,8 +278,6 @@ pub(crate) unsafe fn hertz_mindlin_chunk(
                 _mm512_storeu_pd(q.dx.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dx));
                 _mm512_storeu_pd(q.dy.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dy));
                 _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
-                _mm512_storeu_pd(q.r2.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, r2));
-                _mm512_storeu_pd(q.rs.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, rs));
                 q.len = n + t.count_ones() as usize;
                 if q.len >= FLUSH {
                     flush(c, &mut q, false, base, first, hist, fsums, csums, &mut sums);
@@ -328,8 +325,6 @@ unsafe fn flush(
             q.dx[l] = q.dx[full + l];
             q.dy[l] = q.dy[full + l];
             q.dz[l] = q.dz[full + l];
-            q.r2[l] = q.r2[full + l];
-            q.rs[l] = q.rs[full + l];
         }
         q.len = rest;
     }
@@ -354,7 +349,7 @@ unsafe fn kernel(
     let zero = _mm512_setzero_pd();
     let three = _mm256_set1_epi32(3);
     let ld = |a: &[f64; QCAP]| _mm512_load_pd(a.as_ptr().add(o));
-    let (dx, dy, dz, r2, rs) = (ld(&q.dx), ld(&q.dy), ld(&q.dz), ld(&q.r2), ld(&q.rs));
+    let (dx, dy, dz) = (ld(&q.dx), ld(&q.dy), ld(&q.dz));
     let kv = _mm256_load_si256(q.k.as_ptr().add(o) as *const __m256i);
     let iv = _mm256_load_si256(q.i.as_ptr().add(o) as *const __m256i);
     let jv = _mm256_load_si256(q.j.as_ptr().add(o) as *const __m256i);
@@ -375,6 +370,13 @@ unsafe fn kernel(
     let (wix, wiy, wiz) = (g!(i3, wp), g!(i3, wp.add(1)), g!(i3, wp.add(2)));
     let (wjx, wjy, wjz) = (g!(j3, wp), g!(j3, wp.add(1)), g!(j3, wp.add(2)));
     let (ri, rj) = (g!(iv, rp), g!(jv, rp));
+    // r² and R_i + R_j again, as the scan computed them (the same operations, so the
+    // same bits), instead of two more queue arrays to store and load
+    let r2 = _mm512_add_pd(
+        _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+        _mm512_mul_pd(dz, dz),
+    );
+    let rs = _mm512_add_pd(ri, rj);
     let (imi, imj) = (g!(iv, imp), g!(jv, imp));
     let (hx, hy, hz) = (g!(q3, hp), g!(q3, hp.add(1)), g!(q3, hp.add(2)));
 
@@ -485,8 +487,8 @@ unsafe fn kernel(
     }
     let ov = &out.0;
     let n = m.count_ones() as usize;
-    // each record is written with 256-bit stores of three lanes (masked): two per pair
-    // slot, one for the history and one per row sum, instead of 15 scalar stores per
+    // each record is written with one masked vector store: the pair slot (six lanes),
+    // the history and each row sum (three lanes), instead of 15 scalar stores per
     // contact (fewer entries in the store buffer while the slots' lines are fetched)
     const XYZ: __mmask8 = 0b0111;
     let v3 = |a: V3| _mm256_setr_pd(a[0], a[1], a[2], 0.0);
@@ -502,8 +504,11 @@ unsafe fn kernel(
                 law,
                 c.dt,
                 [q.dx[e], q.dy[e], q.dz[e]],
-                q.r2[e],
-                q.rs[e],
+                {
+                    let d = [q.dx[e], q.dy[e], q.dz[e]];
+                    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+                },
+                c.radius[i] + c.radius[j],
                 (c.vel[i], c.vel[j], c.omega[i], c.omega[j]),
                 (c.radius[i], c.radius[j]),
                 reduced_pair(
@@ -524,8 +529,13 @@ unsafe fn kernel(
             )
         };
         let slot = c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) as *mut f64;
-        _mm256_mask_storeu_pd(slot, XYZ, fv);
-        _mm256_mask_storeu_pd(slot.add(3), XYZ, cv);
+        // [F, n x F_t] in one store of six lanes
+        let rec = _mm512_permutex2var_pd(
+            _mm512_castpd256_pd512(fv),
+            _mm512_setr_epi64(0, 1, 2, 8, 9, 10, 0, 0),
+            _mm512_castpd256_pd512(cv),
+        );
+        _mm512_mask_storeu_pd(slot, 0b0011_1111, rec);
         // the row sums start from zero (+0.0) at each row, as in the scalar pass: the
         // running sums are masked to zero where the row changes (no branch)
         let keep = _mm256_castsi256_pd(_mm256_set1_epi64x(((i == sums.row) as i64).wrapping_neg()));
