@@ -19,10 +19,11 @@
 //! retired in list order: history, the pair's slot in `pairs`, and the row sums, which
 //! add the same numbers in the same order as the scalar pass.
 //!
-//! The gain is smaller than the lane count suggests (about 10 % of the pair pass on the
-//! 80k bench, see `docs/decisions/deterministic-forces.md`): the pass streams about
+//! The gain is smaller than the lane count suggests (about 20 % of the pair pass on the
+//! 80k bench, see `docs/decisions/deterministic-forces.md`): the pass moves about
 //! 600 B per particle and step, and on this project's machine that traffic, not the
-//! arithmetic, sets most of its time.
+//! arithmetic, sets most of its time. Its stores matter most (each waits in the store
+//! buffer for its line), so every record is written with one masked vector store.
 
 use crate::contact::{self, PairLaw, NK_HERTZ_ABS, TK_MINDLIN};
 use crate::neighbor::{reduced_pair, NeighborList, PairData};
