@@ -75,6 +75,14 @@ struct Queue {
     len: usize,
 }
 
+// the kernel loads the queue with aligned vector loads at multiples of eight entries
+const _: () = {
+    use std::mem::offset_of;
+    assert!(offset_of!(Queue, k) % 32 == 0 && offset_of!(Queue, i) % 32 == 0);
+    assert!(offset_of!(Queue, j) % 32 == 0 && offset_of!(Queue, dx) % 64 == 0);
+    assert!(offset_of!(Queue, dy) % 64 == 0 && offset_of!(Queue, dz) % 64 == 0);
+};
+
 /// One contact the scalar way (the scalar pass's code for this law, to the bit): the
 /// pair data, the new tangential history in `ph`, and whether the pair adds its `cross`
 /// to the row's torque sum (a pair in reach but apart does not).
