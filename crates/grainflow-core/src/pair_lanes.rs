@@ -94,8 +94,8 @@ fn contact_scalar(
     dx: V3,
     r2: f64,
     rs: f64,
-    (vi, vj, wi, wj): (V3, V3, V3, V3),
-    (ri, rj): (f64, f64),
+    vel: (V3, V3, V3, V3),
+    radii: (f64, f64),
     [reff, meff]: [f64; 2],
     ph: &mut V3,
 ) -> (PairData, bool) {
@@ -112,12 +112,7 @@ fn contact_scalar(
         };
         return (pd, false);
     }
-    let vij = sub(vi, vj);
-    let wsum = add(scale(wi, ri), scale(wj, rj));
-    let (cw, a) = (cross(wsum, dx), dot(vij, dx));
-    let vn = a * u;
-    let vrel = sub(vij, scale(cw, u));
-    let vt = sub(vrel, scale(nrm, vn));
+    let (vn, vt) = crate::sim::contact_velocity(vel, radii, dx, u, nrm);
     let mut h = [ph[0], ph[1], ph[2], 0.0];
     let xi = contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2);
     let cf = contact::evaluate_k::<NK_HERTZ_ABS, TK_MINDLIN>(

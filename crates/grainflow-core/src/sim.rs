@@ -1571,15 +1571,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 }
                 continue;
             }
-            // relative velocity of the contact points, v_ij - (R_i w_i + R_j w_j) x n,
-            // and its normal part v_ij . n (the spin part is normal to n): from dx, so
-            // that only the last products wait for 1/r
-            let vij = sub(vi, vj);
-            let wsum = add(scale(wi, ri), scale(wj, rj));
-            let (cw, a) = (cross(wsum, dx), dot(vij, dx));
-            let vn = a * u;
-            let vrel = sub(vij, scale(cw, u));
-            let vt = sub(vrel, scale(nrm, vn));
+            let (vn, vt) = contact_velocity((vi, vj, wi, wj), (ri, rj), dx, u, nrm);
             let mut h = [ph[0], ph[1], ph[2], hs.as_ref().map_or(0.0, |s| s[q])];
             let mut frac_d = 0.0;
             if NK == contact::NK_FRAC {
@@ -1646,6 +1638,27 @@ fn pair_chunk<const NK: u8, const TK: u8>(
             rc[i - first] = msum;
         }
     }
+}
+
+/// The relative velocity of the contact points of a pair, `v_ij - (R_i w_i + R_j w_j) x n`,
+/// split into its normal part `v_n = v_ij . n` (the spin part is normal to n) and its
+/// tangential part `v_t`. Computed from `d = x_i - x_j` and `u = 1/|d|`, so that only
+/// the last products wait for `1/r`. The scalar pass and the lane pass's scalar branch
+/// share it (the same operations, the same bits).
+#[inline(always)]
+pub(crate) fn contact_velocity(
+    (vi, vj, wi, wj): (V3, V3, V3, V3),
+    (ri, rj): (f64, f64),
+    dx: V3,
+    u: f64,
+    nrm: V3,
+) -> (f64, V3) {
+    let vij = sub(vi, vj);
+    let wsum = add(scale(wi, ri), scale(wj, rj));
+    let (cw, a) = (cross(wsum, dx), dot(vij, dx));
+    let vn = a * u;
+    let vrel = sub(vij, scale(cw, u));
+    (vn, sub(vrel, scale(nrm, vn)))
 }
 
 /// Read-only inputs of the gather pass ([`Engine::gather_forces`]).
