@@ -161,8 +161,8 @@ class Engine:
     @lanes.setter
     def lanes(self, on: bool) -> None: ...
     def lanes_apply(self) -> bool:
-        """Whether the pair pass takes the lane pass: the law is Hertz without relative
-        damping + Mindlin, one material, no reach, no rolling or fractional state; the
+        """Whether the pair pass takes the lane pass: the law is Hertz (either damping
+        term) + Mindlin, one material, no reach, no rolling or fractional state; the
         CPU has AVX-512 (F, VL, BW, DQ); and the bed's list window fits the cache (on
         larger beds the scalar pass with its prefetch is faster)."""
 

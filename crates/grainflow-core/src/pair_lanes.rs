@@ -1,5 +1,5 @@
-//! The pair pass in AVX-512 lanes for the most common law: Hertz without relative
-//! damping plus the Mindlin history spring (the LAMMPS `gran/hertz/history` model), one
+//! The pair pass in AVX-512 lanes for the most common law: Hertz (with either damping
+//! term) plus the Mindlin history spring (the LAMMPS `gran/hertz/history` model), one
 //! material, no reach, no rolling or fractional state.
 //!
 //! The scalar pass ([`crate::sim`]'s `pair_chunk`) evaluates one contact at a time, and
@@ -25,7 +25,7 @@
 //! arithmetic, sets most of its time. Its stores matter most (each waits in the store
 //! buffer for its line), so every record is written with one masked vector store.
 
-use crate::contact::{self, PairLaw, NK_HERTZ_ABS, TK_MINDLIN};
+use crate::contact::{self, PairLaw, NK_HERTZ, TK_MINDLIN};
 use crate::neighbor::{reduced_pair, NeighborList, PairData};
 use crate::vec3::*;
 use std::arch::x86_64::*;
@@ -115,7 +115,7 @@ fn contact_scalar(
     let (vn, vt) = crate::sim::contact_velocity(vel, radii, dx, u, nrm);
     let mut h = [ph[0], ph[1], ph[2], 0.0];
     let xi = contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2);
-    let cf = contact::evaluate_k::<NK_HERTZ_ABS, TK_MINDLIN>(
+    let cf = contact::evaluate_k::<NK_HERTZ, TK_MINDLIN>(
         law,
         delta,
         xi,
@@ -428,16 +428,19 @@ unsafe fn kernel(
     // lanes for the scalar code: apart after rounding, or the rotation's rescale branch
     let apart = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(delta, zero);
     let slow = m & (apart | (!hd0 & !good) | frozen);
-    // Hertz without relative damping (normal::hertz::force_abs)
+    // Hertz (normal::hertz::force): elastic k_h sqrt(R* delta) delta, damping
+    // gamma_n m* sqrt(R* delta) plus, where the law has it, the relative term
+    // c_rel sqrt(m* k_h sqrt(R* delta)) (the same operations as `hertz::damping`)
     let sq = _mm512_sqrt_pd(mu(reff, delta));
-    let kn = _mm512_set1_pd(law.kn);
-    let frep = _mm512_max_pd(
-        sb(
-            mu(mu(kn, sq), delta),
-            mu(mu(mu(_mm512_set1_pd(law.cn_abs), meff), sq), vn),
-        ),
-        zero,
-    );
+    let kns = mu(_mm512_set1_pd(law.kn), sq);
+    let mut damp = mu(mu(_mm512_set1_pd(law.cn_abs), meff), sq);
+    if law.cn_rel != 0.0 {
+        damp = ad(
+            damp,
+            mu(_mm512_set1_pd(law.cn_rel), _mm512_sqrt_pd(mu(meff, kns))),
+        );
+    }
+    let frep = _mm512_max_pd(sb(mu(kns, delta), mu(damp, vn)), zero);
     let fnm = sb(frep, _mm512_set1_pd(law.coh));
     let fcap = mu(_mm512_set1_pd(law.mu), _mm512_max_pd(frep, zero));
     // Mindlin (tangential::spring::force)

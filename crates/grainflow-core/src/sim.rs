@@ -891,7 +891,7 @@ impl Engine {
 
     /// Whether the pair pass takes the AVX-512 lane pass (`pair_lanes`): [`Engine::lanes`]
     /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
-    /// implements: Hertz without relative damping + Mindlin, one material, no reach, no
+    /// implements: Hertz (either damping term) + Mindlin, one material, no reach, no
     /// rolling, twisting or fractional state; and the pass does not prefetch (the bed's
     /// list window fits the cache, [`NeighborList::prefetch_pays`]). The set-up
     /// evaluation, which does not advance the history, always takes the scalar pass.
@@ -902,7 +902,6 @@ impl Engine {
         let nl = &self.nlist;
         let (nk, tk) = contact::kind_codes(&self.table[0]);
         nk == contact::NK_HERTZ
-            && self.table[0].cn_rel == 0.0
             && tk == contact::TK_MINDLIN
             && self.n_mat == 1
             && nl.reach == 0.0
@@ -1045,6 +1044,7 @@ impl Engine {
             let parts = &parts;
             #[cfg(target_arch = "x86_64")]
             if update_history && lanes_apply {
+                debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS);
                 let lc = crate::pair_lanes::LaneCtx {
                     law: &table[0],
                     dt,

@@ -276,20 +276,27 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
 /// The AVX-512 variants of the pair and gather passes (`pair_chunk_wide`,
 /// `gather_chunk_wide`), the AVX-512 lane pass (`pair_lanes`), and the passes with their
 /// prefetches forced on, give the same bits as the baseline passes: a dense polydisperse
-/// lattice on a floor under gravity, periodic in x and y (Hertz without relative damping
-/// and Mindlin, the LAMMPS gran/hertz/history model), stirred by random velocities, with
-/// many sticking and sliding contacts that form and end. On a CPU without AVX-512 every
-/// run takes the baseline passes (and the test says so).
+/// lattice on a floor under gravity, periodic in x and y (Hertz and Mindlin, with the
+/// LAMMPS gran/hertz/history damping and again with relative damping from a
+/// restitution), stirred by random velocities, with many sticking and sliding contacts
+/// that form and end. On a CPU without AVX-512 every run takes the baseline passes (and
+/// the test says so).
 #[test]
 fn wide_passes_match_the_baseline_bit_for_bit() {
     let (m, a) = (8usize, 1.0e-3);
-    let run = |baseline: bool, prefetch: bool, lanes: bool| {
+    let run = |baseline: bool, prefetch: bool, lanes: bool, rel: bool| {
         let l = m as f64 * a;
         let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
         c.gravity = [0.0, 0.0, -9.81];
-        c.contact.restitution = None;
         c.contact.stiffness = Some(7.3e7);
-        c.contact.damping = Some(2.0e5);
+        if rel {
+            // relative damping (the restitution maps onto it): the other Hertz kernel
+            c.contact.restitution = Some(0.6);
+            c.contact.damping = None;
+        } else {
+            c.contact.restitution = None;
+            c.contact.damping = Some(2.0e5);
+        }
         c.contact.tangential = TangentialKind::Mindlin;
         c.contact.tangential_stiffness = Some(2.1e7);
         c.contact.tangential_damping = Some(1.0e5);
@@ -333,31 +340,33 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         }
         (e, most)
     };
-    let (a, most) = run(true, false, false);
-    assert!(most > 500, "too few contacts: {most}");
-    // left to itself, a bed this small (512 particles) prefetches in neither pass, and
-    // the L2 size read from the system is plausible
-    let l2 = grainflow_core::neighbor::l2_bytes();
-    assert!(
-        (64.0 * 1024.0..=1024.0 * 1024.0 * 1024.0).contains(&l2),
-        "L2 {l2} B"
-    );
-    assert!(!a.nlist.prefetch_pays() && !a.nlist.stream_prefetch_pays());
-    assert!(a.nlist.mean_reach_ahead > 0.0);
-    // the wide scalar pass (with and without prefetch), the lane pass, and the baseline
-    // with prefetch
-    let others = [
-        run(false, false, false),
-        run(false, true, false),
-        run(false, false, true),
-        run(true, true, true),
-    ];
-    for (b, _) in others {
-        assert_eq!(a.particles.pos, b.particles.pos);
-        assert_eq!(a.particles.vel, b.particles.vel);
-        assert_eq!(a.particles.omega, b.particles.omega);
-        assert_eq!(a.nlist.hist, b.nlist.hist);
-        assert_eq!(a.observables(), b.observables());
+    for rel in [false, true] {
+        let (a, most) = run(true, false, false, rel);
+        assert!(most > 500, "too few contacts: {most}");
+        // left to itself, a bed this small (512 particles) prefetches in neither pass,
+        // and the L2 size read from the system is plausible
+        let l2 = grainflow_core::neighbor::l2_bytes();
+        assert!(
+            (64.0 * 1024.0..=1024.0 * 1024.0 * 1024.0).contains(&l2),
+            "L2 {l2} B"
+        );
+        assert!(!a.nlist.prefetch_pays() && !a.nlist.stream_prefetch_pays());
+        assert!(a.nlist.mean_reach_ahead > 0.0);
+        // the wide scalar pass (with and without prefetch), the lane pass, and the
+        // baseline with prefetch
+        let others = [
+            run(false, false, false, rel),
+            run(false, true, false, rel),
+            run(false, false, true, rel),
+            run(true, true, true, rel),
+        ];
+        for (b, _) in others {
+            assert_eq!(a.particles.pos, b.particles.pos);
+            assert_eq!(a.particles.vel, b.particles.vel);
+            assert_eq!(a.particles.omega, b.particles.omega);
+            assert_eq!(a.nlist.hist, b.nlist.hist);
+            assert_eq!(a.observables(), b.observables());
+        }
     }
     if !grainflow_core::sim::wide_isa() {
         eprintln!("no AVX-512 on this CPU: all runs used the baseline passes");
