@@ -1,5 +1,6 @@
-//! The pair pass in AVX-512 lanes for the most common law: Hertz (with either damping
-//! term) plus the Mindlin history spring (the LAMMPS `gran/hertz/history` model), one
+//! The pair pass in AVX-512 lanes for the most common laws: Hertz (with either damping
+//! term) plus the Mindlin history spring (the LAMMPS `gran/hertz/history` model), and
+//! the linear spring-dashpot plus the linear history spring (Cundall and Strack); one
 //! material, no reach, no rolling or fractional state.
 //!
 //! The scalar pass ([`crate::sim`]'s `pair_chunk`) evaluates one contact at a time, and
@@ -25,7 +26,7 @@
 //! arithmetic, sets most of its time. Its stores matter most (each waits in the store
 //! buffer for its line), so every record is written with one masked vector store.
 
-use crate::contact::{self, PairLaw, NK_HERTZ, TK_MINDLIN};
+use crate::contact::{self, PairLaw, NK_HERTZ, NK_LINEAR, TK_LINEAR, TK_MINDLIN};
 use crate::neighbor::{reduced_pair, NeighborList, PairData};
 use crate::vec3::*;
 use std::arch::x86_64::*;
@@ -88,7 +89,7 @@ const _: () = {
 /// to the row's torque sum (a pair in reach but apart does not).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn contact_scalar(
+fn contact_scalar<const LIN: bool>(
     law: &PairLaw,
     dt: f64,
     dx: V3,
@@ -115,17 +116,14 @@ fn contact_scalar(
     let (vn, vt) = crate::sim::contact_velocity(vel, radii, dx, u, nrm);
     let mut h = [ph[0], ph[1], ph[2], 0.0];
     let xi = contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2);
-    let cf = contact::evaluate_k::<NK_HERTZ, TK_MINDLIN>(
-        law,
-        delta,
-        xi,
-        (vn, vt),
-        meff,
-        reff,
-        &mut h,
-        dt,
-        0.0,
-    );
+    let args = (law, delta, xi, (vn, vt), meff, reff);
+    let cf = if LIN {
+        let (law, delta, xi, v, meff, reff) = args;
+        contact::evaluate_k::<NK_LINEAR, TK_LINEAR>(law, delta, xi, v, meff, reff, &mut h, dt, 0.0)
+    } else {
+        let (law, delta, xi, v, meff, reff) = args;
+        contact::evaluate_k::<NK_HERTZ, TK_MINDLIN>(law, delta, xi, v, meff, reff, &mut h, dt, 0.0)
+    };
     *ph = [h[0], h[1], h[2]];
     let pd = PairData {
         force: add(scale(nrm, cf.fn_mag), cf.ft),
@@ -152,7 +150,7 @@ struct Sums {
 /// code of the list is valid.
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
 #[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn hertz_mindlin_chunk(
+pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
     c: &LaneCtx<'_>,
     first: usize,
     last: usize,
@@ -284,20 +282,20 @@ pub(crate) unsafe fn hertz_mindlin_chunk(
                 _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
                 q.len = n + t.count_ones() as usize;
                 if q.len >= FLUSH {
-                    flush(c, &mut q, false, base, first, hist, fsums, csums, &mut sums);
+                    flush::<LIN>(c, &mut q, false, base, first, hist, fsums, csums, &mut sums);
                 }
             }
             k0 += 8;
         }
     }
-    flush(c, &mut q, true, base, first, hist, fsums, csums, &mut sums);
+    flush::<LIN>(c, &mut q, true, base, first, hist, fsums, csums, &mut sums);
 }
 
 /// Run the kernel on the queue's full batches of eight (with `all`, also on the last,
 /// partial one) and move what is left to the front.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn flush(
+unsafe fn flush<const LIN: bool>(
     c: &LaneCtx<'_>,
     q: &mut Queue,
     all: bool,
@@ -311,14 +309,14 @@ unsafe fn flush(
     let full = q.len / 8 * 8;
     let mut o = 0;
     while o < full {
-        kernel(c, q, o, 0xff, base, first, hist, fsums, csums, sums);
+        kernel::<LIN>(c, q, o, 0xff, base, first, hist, fsums, csums, sums);
         o += 8;
     }
     let rest = q.len - full;
     if all {
         if rest > 0 {
             let m = ((1u16 << rest) - 1) as __mmask8;
-            kernel(c, q, full, m, base, first, hist, fsums, csums, sums);
+            kernel::<LIN>(c, q, full, m, base, first, hist, fsums, csums, sums);
         }
         q.len = 0;
     } else {
@@ -337,7 +335,7 @@ unsafe fn flush(
 /// The contact law on queue entries 0..8 (lanes in `m`), then their retire in order.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn kernel(
+unsafe fn kernel<const LIN: bool>(
     c: &LaneCtx<'_>,
     q: &Queue,
     o: usize,
@@ -428,24 +426,40 @@ unsafe fn kernel(
     // lanes for the scalar code: apart after rounding, or the rotation's rescale branch
     let apart = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(delta, zero);
     let slow = m & (apart | (!hd0 & !good) | frozen);
-    // Hertz (normal::hertz::force): elastic k_h sqrt(R* delta) delta, damping
-    // gamma_n m* sqrt(R* delta) plus, where the law has it, the relative term
-    // c_rel sqrt(m* k_h sqrt(R* delta)) (the same operations as `hertz::damping`)
-    let sq = _mm512_sqrt_pd(mu(reff, delta));
-    let kns = mu(_mm512_set1_pd(law.kn), sq);
-    let mut damp = mu(mu(_mm512_set1_pd(law.cn_abs), meff), sq);
-    if law.cn_rel != 0.0 {
-        damp = ad(
-            damp,
-            mu(_mm512_set1_pd(law.cn_rel), _mm512_sqrt_pd(mu(meff, kns))),
+    let (frep, kt, ct) = if LIN {
+        // linear spring-dashpot (normal::linear::force: no cut at zero) and the linear
+        // history spring (tangential::linear_history)
+        let damp = ad(
+            _mm512_set1_pd(law.cn_abs),
+            mu(
+                _mm512_set1_pd(law.cn_rel),
+                _mm512_sqrt_pd(mu(meff, _mm512_set1_pd(law.kn))),
+            ),
         );
-    }
-    let frep = _mm512_max_pd(sb(mu(kns, delta), mu(damp, vn)), zero);
+        let frep = sb(mu(_mm512_set1_pd(law.kn), delta), mu(damp, vn));
+        (frep, _mm512_set1_pd(law.kt), _mm512_set1_pd(law.ct))
+    } else {
+        // Hertz (normal::hertz::force): elastic k_h sqrt(R* delta) delta, damping
+        // gamma_n m* sqrt(R* delta) plus, where the law has it, the relative term
+        // c_rel sqrt(m* k_h sqrt(R* delta)) (the same operations as `hertz::damping`),
+        // and Mindlin (k_t and c_t scaled by sqrt(R* delta))
+        let sq = _mm512_sqrt_pd(mu(reff, delta));
+        let kns = mu(_mm512_set1_pd(law.kn), sq);
+        let mut damp = mu(mu(_mm512_set1_pd(law.cn_abs), meff), sq);
+        if law.cn_rel != 0.0 {
+            damp = ad(
+                damp,
+                mu(_mm512_set1_pd(law.cn_rel), _mm512_sqrt_pd(mu(meff, kns))),
+            );
+        }
+        let frep = _mm512_max_pd(sb(mu(kns, delta), mu(damp, vn)), zero);
+        let kt = mu(_mm512_set1_pd(law.kt), sq);
+        let ct = mu(mu(_mm512_set1_pd(law.ct), meff), sq);
+        (frep, kt, ct)
+    };
     let fnm = sb(frep, _mm512_set1_pd(law.coh));
     let fcap = mu(_mm512_set1_pd(law.mu), _mm512_max_pd(frep, zero));
-    // Mindlin (tangential::spring::force)
-    let kt = mu(_mm512_set1_pd(law.kt), sq);
-    let ct = mu(mu(_mm512_set1_pd(law.ct), meff), sq);
+    // the history spring (tangential::spring::force)
     let dtv = _mm512_set1_pd(c.dt);
     let (ex, ey, ez) = (
         ad(xi_x, mu(tx, dtv)),
@@ -507,7 +521,7 @@ unsafe fn kernel(
         let hp = hist.as_mut_ptr().add(hq) as *mut f64;
         let (fv, cv, adds_cross) = if slow & (1 << l) != 0 {
             let j = q.j[e] as usize;
-            let (pd, adds) = contact_scalar(
+            let (pd, adds) = contact_scalar::<LIN>(
                 law,
                 c.dt,
                 [q.dx[e], q.dy[e], q.dz[e]],

@@ -891,8 +891,9 @@ impl Engine {
 
     /// Whether the pair pass takes the AVX-512 lane pass (`pair_lanes`): [`Engine::lanes`]
     /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
-    /// implements: Hertz (either damping term) + Mindlin, one material, no reach, no
-    /// rolling, twisting or fractional state; and the pass does not prefetch (the bed's
+    /// implements: Hertz (either damping term) with Mindlin, or the linear spring-dashpot
+    /// with the linear history spring; one material, no reach, no rolling, twisting or
+    /// fractional state; and the pass does not prefetch (the bed's
     /// list window fits the cache, [`NeighborList::prefetch_pays`]). The set-up
     /// evaluation, which does not advance the history, always takes the scalar pass.
     pub fn lanes_apply(&self) -> bool {
@@ -901,8 +902,8 @@ impl Engine {
         }
         let nl = &self.nlist;
         let (nk, tk) = contact::kind_codes(&self.table[0]);
-        nk == contact::NK_HERTZ
-            && tk == contact::TK_MINDLIN
+        ((nk == contact::NK_HERTZ && tk == contact::TK_MINDLIN)
+            || (nk == contact::NK_LINEAR && tk == contact::TK_LINEAR))
             && self.n_mat == 1
             && nl.reach == 0.0
             && !nl.with_couples
@@ -1044,7 +1045,7 @@ impl Engine {
             let parts = &parts;
             #[cfg(target_arch = "x86_64")]
             if update_history && lanes_apply {
-                debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS);
+                debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS || nk == NK_LINEAR);
                 let lc = crate::pair_lanes::LaneCtx {
                     law: &table[0],
                     dt,
@@ -1062,13 +1063,19 @@ impl Engine {
                     pairs: pairs_ptr.0,
                 };
                 let lc = &lc;
+                // the linear spring-dashpot + linear history, or Hertz + Mindlin
+                let f = if nk == NK_LINEAR {
+                    crate::pair_lanes::lanes_chunk::<true>
+                } else {
+                    crate::pair_lanes::lanes_chunk::<false>
+                };
                 (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
                     let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                     let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                     // SAFETY: as for the scalar pass below; `lanes_isa` found AVX-512
                     // F, VL, BW and DQ, `fits` the 32-bit lane offsets.
                     unsafe {
-                        crate::pair_lanes::hertz_mindlin_chunk(
+                        f(
                             lc,
                             first,
                             last,

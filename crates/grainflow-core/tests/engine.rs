@@ -278,28 +278,39 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
 /// prefetches forced on, give the same bits as the baseline passes: a dense polydisperse
 /// lattice on a floor under gravity, periodic in x and y (Hertz and Mindlin, with the
 /// LAMMPS gran/hertz/history damping and again with relative damping from a
-/// restitution), stirred by random velocities, with many sticking and sliding contacts
+/// restitution; the linear spring-dashpot with the linear history spring), stirred by random velocities, with many sticking and sliding contacts
 /// that form and end. On a CPU without AVX-512 every run takes the baseline passes (and
 /// the test says so).
 #[test]
 fn wide_passes_match_the_baseline_bit_for_bit() {
     let (m, a) = (8usize, 1.0e-3);
-    let run = |baseline: bool, prefetch: bool, lanes: bool, rel: bool| {
+    // 0: Hertz + Mindlin with the LAMMPS damping; 1: the same with relative damping (a
+    // restitution maps onto it); 2: linear spring-dashpot + linear history spring
+    let run = |baseline: bool, prefetch: bool, lanes: bool, law: u8| {
         let l = m as f64 * a;
-        let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
-        c.gravity = [0.0, 0.0, -9.81];
-        c.contact.stiffness = Some(7.3e7);
-        if rel {
-            // relative damping (the restitution maps onto it): the other Hertz kernel
-            c.contact.restitution = Some(0.6);
-            c.contact.damping = None;
+        let normal = if law == 2 {
+            NormalKind::Linear
         } else {
+            NormalKind::Hertz
+        };
+        let mut c = config(normal, [true, true, false], [l, l, 2.0 * l]);
+        c.gravity = [0.0, 0.0, -9.81];
+        c.contact.stiffness = Some(if law == 2 { 2.0e3 } else { 7.3e7 });
+        if law == 0 {
             c.contact.restitution = None;
             c.contact.damping = Some(2.0e5);
+        } else {
+            c.contact.restitution = Some(0.6);
+            c.contact.damping = None;
         }
-        c.contact.tangential = TangentialKind::Mindlin;
-        c.contact.tangential_stiffness = Some(2.1e7);
-        c.contact.tangential_damping = Some(1.0e5);
+        if law == 2 {
+            c.contact.tangential = TangentialKind::LinearHistory;
+            c.contact.tangential_stiffness = Some(1.0e3);
+        } else {
+            c.contact.tangential = TangentialKind::Mindlin;
+            c.contact.tangential_stiffness = Some(2.1e7);
+            c.contact.tangential_damping = Some(1.0e5);
+        }
         c.walls = vec![floor()];
         let mut e = Engine::new(c).unwrap();
         let mut s = 5u64;
@@ -340,8 +351,8 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         }
         (e, most)
     };
-    for rel in [false, true] {
-        let (a, most) = run(true, false, false, rel);
+    for law in [0, 1, 2] {
+        let (a, most) = run(true, false, false, law);
         assert!(most > 500, "too few contacts: {most}");
         // left to itself, a bed this small (512 particles) prefetches in neither pass,
         // and the L2 size read from the system is plausible
@@ -355,10 +366,10 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         // the wide scalar pass (with and without prefetch), the lane pass, and the
         // baseline with prefetch
         let others = [
-            run(false, false, false, rel),
-            run(false, true, false, rel),
-            run(false, false, true, rel),
-            run(true, true, true, rel),
+            run(false, false, false, law),
+            run(false, true, false, law),
+            run(false, false, true, law),
+            run(true, true, true, law),
         ];
         for (b, _) in others {
             assert_eq!(a.particles.pos, b.particles.pos);
