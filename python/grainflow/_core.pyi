@@ -156,15 +156,17 @@ class Engine:
 
     @property
     def lanes(self) -> bool:
-        """Whether the AVX-512 lane pass (Hertz + Mindlin, linear + linear history) may be used (default ``True``);
-        switch it off to compare with the scalar pass: the results are the same bits."""
+        """Whether the AVX-512 lane pass (Hertz + Mindlin, linear + linear history) may
+        be used (default ``True``); switch it off to compare with the scalar pass: the
+        results are the same bits."""
     @lanes.setter
     def lanes(self, on: bool) -> None: ...
     def lanes_apply(self) -> bool:
         """Whether the pair pass takes the lane pass: the law is Hertz (either damping
-        term) + Mindlin, or linear + linear history; one material, no reach, no rolling or fractional state; the
-        CPU has AVX-512 (F, VL, BW, DQ); and the bed's list window fits the cache (on
-        larger beds the scalar pass with its prefetch is faster)."""
+        term) + Mindlin, or linear + linear history; one material, no reach, no rolling
+        or fractional state; the CPU has AVX-512 (F, VL, BW, DQ); and the bed's list
+        window fits the cache (on larger beds the scalar pass with its prefetch is
+        faster)."""
 
     @property
     def step(self) -> int:
