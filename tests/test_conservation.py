@@ -155,6 +155,23 @@ def test_results_identical_for_1_and_2_threads():
     assert out[0][2] == out[1][2]
 
 
+def test_lane_pass_gives_the_scalar_bits():
+    """The AVX-512 lane pass (Hertz + Mindlin with the restitution's relative damping,
+    here) and the scalar pass give the same bits through a settling run with rebuilds;
+    where the CPU lacks AVX-512 both runs take the scalar pass."""
+    out = []
+    for lanes in (True, False):
+        sim = settling_bed(1)
+        sim.engine.lanes = lanes
+        sim.run_steps(1500)
+        assert sim.engine.lanes is lanes
+        assert not (sim.engine.lanes_apply() and not lanes)
+        out.append((snapshot(sim), sim.engine.builds))
+    assert out[0][1] > 1
+    for k in out[0][0]:
+        np.testing.assert_array_equal(out[0][0][k], out[1][0][k], err_msg=k)
+
+
 def test_restart_continues_bit_for_bit(tmp_path):
     ref = settling_bed(2)
     ref.run_steps(1200)
