@@ -19,12 +19,6 @@ pub mod neighbor;
 pub mod observe;
 #[cfg(target_arch = "x86_64")]
 mod pair_lanes;
-
-/// Whether the lane pass can index the arrays with 32-bit lane offsets (three per
-/// particle or per pair).
-pub(crate) fn pair_lanes_fits(n: usize, pairs: usize) -> bool {
-    3 * n.max(pairs) < i32::MAX as usize
-}
 pub mod sim;
 pub mod state;
 pub mod vec3;

@@ -28,33 +28,9 @@
 
 use crate::contact::{self, PairLaw, NK_HERTZ, NK_LINEAR, TK_LINEAR, TK_MINDLIN};
 use crate::neighbor::{reduced_pair, NeighborList, PairData};
+use crate::sim::PairCtx;
 use crate::vec3::*;
 use std::arch::x86_64::*;
-
-/// Read-only inputs of the lane pass: the particles' arrays (by slot) and the list's
-/// (by pair), as the scalar pass reads them, and the pair slots it writes.
-pub(crate) struct LaneCtx<'a> {
-    /// The one pair law.
-    pub law: &'a PairLaw,
-    /// Time step (the history increment is `v_t dt`).
-    pub dt: f64,
-    pub pos: &'a [V3],
-    pub vel: &'a [V3],
-    pub omega: &'a [V3],
-    pub radius: &'a [f64],
-    pub inv_mass: &'a [f64],
-    pub row_start: &'a [u32],
-    pub jv: &'a [u32],
-    pub shift: &'a [u8],
-    pub shifts: &'a [V3],
-    pub mass: &'a [f64],
-    pub rev_pos: &'a [u32],
-    pub pairs: *mut PairData,
-}
-
-// SAFETY: the only raw pointer, `pairs`, is written by chunks at disjoint slots (the
-// reverse index is a bijection and each pair belongs to one chunk), as in the scalar pass.
-unsafe impl Sync for LaneCtx<'_> {}
 
 /// Queue capacity: the scan fills it row by row and the kernel empties it once it holds
 /// [`FLUSH`] or more contacts (a branch that is almost never taken, so it is predicted),
@@ -132,8 +108,15 @@ fn contact_scalar<const LIN: bool>(
     (pd, true)
 }
 
-/// The running row sums of the retire step (lanes x, y, z; the fourth stays +0).
-struct Sums {
+/// What the retire step writes: the chunk's history slice (index `k - base`) and row
+/// sums (index `i - first`), and the running sums of the current row (lanes x, y, z;
+/// the fourth stays +0).
+struct Retire<'a> {
+    base: usize,
+    first: usize,
+    hist: &'a mut [V3],
+    fsums: &'a mut [V3],
+    csums: &'a mut [V3],
     row: usize,
     f: __m256d,
     c: __m256d,
@@ -145,13 +128,14 @@ struct Sums {
 /// `base = row_start[first]`); `fsums`/`csums` its rows' sums (index `i - first`).
 ///
 /// # Safety
-/// The CPU has AVX-512 F, VL, BW and DQ; [`fits`] holds; the chunk alone owns its rows,
+/// The CPU has AVX-512 F, VL, BW and DQ; the arrays fit 32-bit lane offsets
+/// (`sim::lanes_fit`); the chunk alone owns its rows,
 /// their pairs and their slots in `pairs` (as in the scalar pass); every `j` and shift
 /// code of the list is valid.
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
 #[allow(clippy::too_many_arguments)]
 pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
-    c: &LaneCtx<'_>,
+    c: &PairCtx<'_>,
     first: usize,
     last: usize,
     touched: &mut [bool],
@@ -177,7 +161,12 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
         dz: [0.0; QCAP],
         len: 0,
     };
-    let mut sums = Sums {
+    let mut out = Retire {
+        base,
+        first,
+        hist,
+        fsums,
+        csums,
         row: usize::MAX,
         f: _mm256_setzero_pd(),
         c: _mm256_setzero_pd(),
@@ -254,8 +243,8 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
                     b &= b - 1;
                     let k = k0 + l;
                     touched[k - base] = false;
-                    hist[k - base] = [0.0; 3];
-                    *c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
+                    out.hist[k - base] = [0.0; 3];
+                    *c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
                 }
             }
             let formed = t & !was;
@@ -282,41 +271,31 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
                 _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
                 q.len = n + t.count_ones() as usize;
                 if q.len >= FLUSH {
-                    flush::<LIN>(c, &mut q, false, base, first, hist, fsums, csums, &mut sums);
+                    flush::<LIN>(c, &mut q, false, &mut out);
                 }
             }
             k0 += 8;
         }
     }
-    flush::<LIN>(c, &mut q, true, base, first, hist, fsums, csums, &mut sums);
+    flush::<LIN>(c, &mut q, true, &mut out);
 }
 
 /// Run the kernel on the queue's full batches of eight (with `all`, also on the last,
 /// partial one) and move what is left to the front.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn flush<const LIN: bool>(
-    c: &LaneCtx<'_>,
-    q: &mut Queue,
-    all: bool,
-    base: usize,
-    first: usize,
-    hist: &mut [V3],
-    fsums: &mut [V3],
-    csums: &mut [V3],
-    sums: &mut Sums,
-) {
+unsafe fn flush<const LIN: bool>(c: &PairCtx<'_>, q: &mut Queue, all: bool, out: &mut Retire<'_>) {
     let full = q.len / 8 * 8;
     let mut o = 0;
     while o < full {
-        kernel::<LIN>(c, q, o, 0xff, base, first, hist, fsums, csums, sums);
+        kernel::<LIN>(c, q, o, 0xff, out);
         o += 8;
     }
     let rest = q.len - full;
     if all {
         if rest > 0 {
             let m = ((1u16 << rest) - 1) as __mmask8;
-            kernel::<LIN>(c, q, full, m, base, first, hist, fsums, csums, sums);
+            kernel::<LIN>(c, q, full, m, out);
         }
         q.len = 0;
     } else {
@@ -336,18 +315,14 @@ unsafe fn flush<const LIN: bool>(
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn kernel<const LIN: bool>(
-    c: &LaneCtx<'_>,
+    c: &PairCtx<'_>,
     q: &Queue,
     o: usize,
     m: __mmask8,
-    base: usize,
-    first: usize,
-    hist: &mut [V3],
-    fsums: &mut [V3],
-    csums: &mut [V3],
-    sums: &mut Sums,
+    out: &mut Retire<'_>,
 ) {
-    let law = c.law;
+    let base = out.base;
+    let law = &c.table[0];
     let zero = _mm512_setzero_pd();
     let three = _mm256_set1_epi32(3);
     let ld = |a: &[f64; QCAP]| _mm512_load_pd(a.as_ptr().add(o));
@@ -361,7 +336,7 @@ unsafe fn kernel<const LIN: bool>(
     let wp = c.omega.as_ptr() as *const f64;
     let rp = c.radius.as_ptr();
     let imp = c.inv_mass.as_ptr();
-    let hp = hist.as_ptr() as *const f64;
+    let hp = out.hist.as_ptr() as *const f64;
     macro_rules! g {
         ($idx:expr, $p:expr) => {
             _mm512_mask_i32gather_pd::<8>(zero, m, $idx, $p)
@@ -501,12 +476,12 @@ unsafe fn kernel<const LIN: bool>(
     let cz = sb(mu(nx, fy), mu(ny, fx));
 
     #[repr(C, align(64))]
-    struct Out([[f64; 8]; 9]);
-    let mut out = Out([[0.0; 8]; 9]);
-    for (slot, v) in out.0.iter_mut().zip([px, py, pz, cx, cy, cz, ex, ey, ez]) {
+    struct Lanes([[f64; 8]; 9]);
+    let mut lanes = Lanes([[0.0; 8]; 9]);
+    for (slot, v) in lanes.0.iter_mut().zip([px, py, pz, cx, cy, cz, ex, ey, ez]) {
         _mm512_store_pd(slot.as_mut_ptr(), v);
     }
-    let ov = &out.0;
+    let ov = &lanes.0;
     let n = m.count_ones() as usize;
     // each record is written with one masked vector store: the pair slot (six lanes),
     // the history and each row sum (three lanes), instead of 15 scalar stores per
@@ -518,27 +493,26 @@ unsafe fn kernel<const LIN: bool>(
         let k = q.k[e] as usize;
         let i = q.i[e] as usize;
         let hq = k - base;
-        let hp = hist.as_mut_ptr().add(hq) as *mut f64;
+        let hp = out.hist.as_mut_ptr().add(hq) as *mut f64;
         let (fv, cv, adds_cross) = if slow & (1 << l) != 0 {
             let j = q.j[e] as usize;
+            let d = [q.dx[e], q.dy[e], q.dz[e]];
+            let (ri, rj) = (c.radius[i], c.radius[j]);
             let (pd, adds) = contact_scalar::<LIN>(
                 law,
                 c.dt,
-                [q.dx[e], q.dy[e], q.dz[e]],
-                {
-                    let d = [q.dx[e], q.dy[e], q.dz[e]];
-                    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-                },
-                c.radius[i] + c.radius[j],
+                d,
+                norm2(d),
+                ri + rj,
                 (c.vel[i], c.vel[j], c.omega[i], c.omega[j]),
-                (c.radius[i], c.radius[j]),
+                (ri, rj),
                 reduced_pair(
-                    c.radius[i],
-                    c.radius[j],
+                    ri,
+                    rj,
                     (c.inv_mass[i], c.inv_mass[j]),
                     (c.mass[i], c.mass[j]),
                 ),
-                hist.get_unchecked_mut(hq),
+                out.hist.get_unchecked_mut(hq),
             );
             (v3(pd.force), v3(pd.cross), adds)
         } else {
@@ -549,7 +523,7 @@ unsafe fn kernel<const LIN: bool>(
                 true,
             )
         };
-        let slot = c.pairs.add(*c.rev_pos.get_unchecked(k) as usize) as *mut f64;
+        let slot = c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) as *mut f64;
         // [F, n x F_t] in one store of six lanes
         let rec = _mm512_permutex2var_pd(
             _mm512_castpd256_pd512(fv),
@@ -559,16 +533,24 @@ unsafe fn kernel<const LIN: bool>(
         _mm512_mask_storeu_pd(slot, 0b0011_1111, rec);
         // the row sums start from zero (+0.0) at each row, as in the scalar pass: the
         // running sums are masked to zero where the row changes (no branch)
-        let keep = _mm256_castsi256_pd(_mm256_set1_epi64x(((i == sums.row) as i64).wrapping_neg()));
-        sums.row = i;
-        sums.f = _mm256_add_pd(_mm256_and_pd(sums.f, keep), fv);
-        let cz = _mm256_and_pd(sums.c, keep);
-        sums.c = if adds_cross {
+        let keep = _mm256_castsi256_pd(_mm256_set1_epi64x(((i == out.row) as i64).wrapping_neg()));
+        out.row = i;
+        out.f = _mm256_add_pd(_mm256_and_pd(out.f, keep), fv);
+        let cz = _mm256_and_pd(out.c, keep);
+        out.c = if adds_cross {
             _mm256_add_pd(cz, cv)
         } else {
             cz
         };
-        _mm256_mask_storeu_pd(fsums.as_mut_ptr().add(i - first) as *mut f64, XYZ, sums.f);
-        _mm256_mask_storeu_pd(csums.as_mut_ptr().add(i - first) as *mut f64, XYZ, sums.c);
+        _mm256_mask_storeu_pd(
+            out.fsums.as_mut_ptr().add(i - out.first) as *mut f64,
+            XYZ,
+            out.f,
+        );
+        _mm256_mask_storeu_pd(
+            out.csums.as_mut_ptr().add(i - out.first) as *mut f64,
+            XYZ,
+            out.c,
+        );
     }
 }

@@ -909,7 +909,7 @@ impl Engine {
             && !nl.with_couples
             && !nl.with_frac
             && !nl.with_scalar
-            && crate::pair_lanes_fits(self.particles.len(), nl.j.len())
+            && lanes_fit(self.particles.len(), nl.j.len())
             // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
             // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass)
             && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays())
@@ -1046,23 +1046,7 @@ impl Engine {
             #[cfg(target_arch = "x86_64")]
             if update_history && lanes_apply {
                 debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS || nk == NK_LINEAR);
-                let lc = crate::pair_lanes::LaneCtx {
-                    law: &table[0],
-                    dt,
-                    pos,
-                    vel,
-                    omega,
-                    radius,
-                    inv_mass: &p.inv_mass,
-                    row_start,
-                    jv,
-                    shift,
-                    shifts,
-                    mass: &p.mass,
-                    rev_pos,
-                    pairs: pairs_ptr.0,
-                };
-                let lc = &lc;
+                let lc = &ctx;
                 // the linear spring-dashpot + linear history, or Hertz + Mindlin
                 let f = if nk == NK_LINEAR {
                     crate::pair_lanes::lanes_chunk::<true>
@@ -1073,7 +1057,7 @@ impl Engine {
                     let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                     let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                     // SAFETY: as for the scalar pass below; `lanes_isa` found AVX-512
-                    // F, VL, BW and DQ, `fits` the 32-bit lane offsets.
+                    // F, VL, BW and DQ, `lanes_fit` the 32-bit lane offsets.
                     unsafe {
                         f(
                             lc,
@@ -1261,7 +1245,7 @@ fn open_step(
 /// A raw pointer into an array whose disjoint parts (ranges, or single slots as for the
 /// pair forces, see the safety note in [`pair_chunk`]) the work items of a parallel
 /// pass own.
-struct Shared<T>(*mut T);
+pub(crate) struct Shared<T>(pub(crate) *mut T);
 
 impl<T> Clone for Shared<T> {
     fn clone(&self) -> Self {
@@ -1299,31 +1283,31 @@ struct ChunkParts {
     torque: Shared<V3>,
 }
 
-/// Read-only inputs of the pair pass.
-struct PairCtx<'a> {
-    n: usize,
-    dt: f64,
-    update_history: bool,
-    nm: usize,
-    table: &'a [PairLaw],
-    pos: &'a [V3],
-    vel: &'a [V3],
-    omega: &'a [V3],
-    radius: &'a [f64],
-    material: &'a [u32],
-    row_start: &'a [u32],
-    jv: &'a [u32],
-    shift: &'a [u8],
-    shifts: &'a [V3],
-    mass: &'a [f64],
-    inv_mass: &'a [f64],
-    reach: f64,
+/// Read-only inputs of the pair pass (the scalar pass and the lane pass, `pair_lanes`).
+pub(crate) struct PairCtx<'a> {
+    pub(crate) n: usize,
+    pub(crate) dt: f64,
+    pub(crate) update_history: bool,
+    pub(crate) nm: usize,
+    pub(crate) table: &'a [PairLaw],
+    pub(crate) pos: &'a [V3],
+    pub(crate) vel: &'a [V3],
+    pub(crate) omega: &'a [V3],
+    pub(crate) radius: &'a [f64],
+    pub(crate) material: &'a [u32],
+    pub(crate) row_start: &'a [u32],
+    pub(crate) jv: &'a [u32],
+    pub(crate) shift: &'a [u8],
+    pub(crate) shifts: &'a [V3],
+    pub(crate) mass: &'a [f64],
+    pub(crate) inv_mass: &'a [f64],
+    pub(crate) reach: f64,
     /// Prefetch partners and reverse slots [`PREFETCH_AHEAD`] entries ahead.
-    prefetch: bool,
-    rev_pos: &'a [u32],
-    pairs_ptr: Shared<PairData>,
-    frac_b: &'a [f64],
-    frac_scale: f64,
+    pub(crate) prefetch: bool,
+    pub(crate) rev_pos: &'a [u32],
+    pub(crate) pairs_ptr: Shared<PairData>,
+    pub(crate) frac_b: &'a [f64],
+    pub(crate) frac_scale: f64,
 }
 
 /// History slices of one chunk: slots 0-2 per pair, and slot 3 where the laws use it.
@@ -1380,6 +1364,12 @@ pub fn lanes_isa() -> bool {
     {
         false
     }
+}
+
+/// Whether the lane pass can index the arrays with 32-bit lane offsets (three per
+/// particle or per pair).
+fn lanes_fit(n: usize, pairs: usize) -> bool {
+    3 * n.max(pairs) < i32::MAX as usize
 }
 
 /// [`pair_chunk`] for the baseline instruction set.
@@ -1467,6 +1457,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         let vi = vel[i];
         let wi = omega[i];
         let ri = radius[i];
+        let (imi, mi) = (inv_mass[i], mass[i]);
         let laws = &table[material[i] as usize * nm..(material[i] as usize + 1) * nm];
         let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
         let mut msum = [0.0; 3];
@@ -1538,8 +1529,8 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 reduced_pair(
                     ri,
                     rj,
-                    (inv_mass[i], *inv_mass.get_unchecked(j)),
-                    (mass[i], *mass.get_unchecked(j)),
+                    (imi, *inv_mass.get_unchecked(j)),
+                    (mi, *mass.get_unchecked(j)),
                 )
             };
             // one material (the usual case): no per-pair material lookup
