@@ -258,11 +258,12 @@ pub const GATHER_AHEAD: usize = 16;
 
 /// The gather's streamed bytes (all particles), in units of the L2 cache, above which it
 /// prefetches. Measured on a core with 2 MiB of L2 (`bench/scaling.py` beds, 1 thread):
-/// the prefetches cost 6 % of the gather at 1e3 particles (0.3 MB), between nothing and
-/// 3 % at the 80k benchmark bed (34 MB) and at 1e5 (34 MB), and saved 17 % at 1e6
-/// (340 MB, from memory). The threshold (64 MiB here) leaves them off up to about 2e5
-/// particles.
-pub const STREAM_PREFETCH_L2: f64 = 32.0;
+/// the prefetches cost 6 % of the gather at 1e3 particles (0.3 MB) and saved 17 % at 1e6
+/// (340 MB, from memory). At the 80k benchmark bed (34 MB) they first measured between
+/// nothing and 3 % in separate runs; switched on and off in one process (seventh
+/// session) they save 6 to 8 % of the gather there. The threshold (16 MiB here) leaves
+/// them off up to about 4e4 particles.
+pub const STREAM_PREFETCH_L2: f64 = 8.0;
 
 /// The reach-ahead window, in units of the core's L2 cache, above which the pair pass
 /// prefetches. Measured on a core with 2 MiB of L2 (the `bench/scaling.py` beds, 1

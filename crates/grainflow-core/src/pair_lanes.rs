@@ -152,7 +152,14 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
     // rows without a contact keep these zeros; the others are written by the retire
     fsums[..last - first].fill([0.0; 3]);
     csums[..last - first].fill([0.0; 3]);
-    let mut q = Queue {
+    QUEUE.with_borrow_mut(|q| {
+        lanes_rows::<LIN>(c, first, last, base, q, hist, fsums, csums, touched)
+    });
+}
+
+thread_local! {
+    /// Each worker thread's queue, zeroed once (not per chunk: 9 KB).
+    static QUEUE: std::cell::RefCell<Box<Queue>> = std::cell::RefCell::new(Box::new(Queue {
         k: [0; QCAP],
         i: [0; QCAP],
         j: [0; QCAP],
@@ -160,7 +167,29 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
         dy: [0.0; QCAP],
         dz: [0.0; QCAP],
         len: 0,
-    };
+    }));
+}
+
+/// The scan of [`lanes_chunk`] with this thread's queue (entries from an earlier chunk
+/// are stale but initialised: the kernel's lanes past the queue's length read them and
+/// mask them off).
+///
+/// # Safety
+/// As for [`lanes_chunk`].
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn lanes_rows<const LIN: bool>(
+    c: &PairCtx<'_>,
+    first: usize,
+    last: usize,
+    base: usize,
+    q: &mut Queue,
+    hist: &mut [V3],
+    fsums: &mut [V3],
+    csums: &mut [V3],
+    touched: &mut [bool],
+) {
+    q.len = 0;
     let mut out = Retire {
         base,
         first,
@@ -178,19 +207,39 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
     let three = _mm256_set1_epi32(3);
     let no_shift = _mm256_set1_epi32(NeighborList::NO_SHIFT as i32);
     let zero = _mm512_setzero_pd();
-    for i in first..last {
-        let (s, e) = (c.row_start[i] as usize, c.row_start[i + 1] as usize);
+    let mut i = first;
+    while i < last {
+        let s = c.row_start[i] as usize;
+        let mut e = c.row_start[i + 1] as usize;
         if s == e {
+            i += 1;
             continue;
         }
         let xi = c.pos[i];
-        let (xx, xy, xz) = (
+        let (mut xx, mut xy, mut xz) = (
             _mm512_set1_pd(xi[0]),
             _mm512_set1_pd(xi[1]),
             _mm512_set1_pd(xi[2]),
         );
-        let ri = _mm512_set1_pd(c.radius[i]);
-        let iv = _mm256_set1_epi32(i as i32);
+        let mut ri = _mm512_set1_pd(c.radius[i]);
+        let mut iv = _mm256_set1_epi32(i as i32);
+        let mut next = i + 1;
+        // two short rows share one step of eight: the lanes of the second row take its
+        // particle's position, radius and slot
+        if e - s < 8 && next < last {
+            let e2 = c.row_start[next + 1] as usize;
+            if e2 > e && e2 - s <= 8 {
+                let m2 = (((1u32 << (e2 - s)) - 1) & !((1u32 << (e - s)) - 1)) as __mmask8;
+                let x2 = c.pos[next];
+                xx = _mm512_mask_blend_pd(m2, xx, _mm512_set1_pd(x2[0]));
+                xy = _mm512_mask_blend_pd(m2, xy, _mm512_set1_pd(x2[1]));
+                xz = _mm512_mask_blend_pd(m2, xz, _mm512_set1_pd(x2[2]));
+                ri = _mm512_mask_blend_pd(m2, ri, _mm512_set1_pd(c.radius[next]));
+                iv = _mm256_mask_blend_epi32(m2, iv, _mm256_set1_epi32(next as i32));
+                e = e2;
+                next += 1;
+            }
+        }
         let mut k0 = s;
         while k0 < e {
             let m: __mmask8 = if e - k0 >= 8 {
@@ -198,6 +247,12 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
             } else {
                 (1u8 << (e - k0)) - 1
             };
+            // the history of these eight entries, which the kernel reads once the queue
+            // is full (a prefetch never faults; past the chunk's end it reads nothing)
+            let hp = (out.hist.as_ptr() as *const i8).wrapping_add((k0 - base) * 24);
+            _mm_prefetch::<_MM_HINT_T0>(hp);
+            _mm_prefetch::<_MM_HINT_T0>(hp.wrapping_add(64));
+            _mm_prefetch::<_MM_HINT_T0>(hp.wrapping_add(128));
             let jj = _mm256_maskz_loadu_epi32(m, c.jv.as_ptr().add(k0) as *const i32);
             let j3 = _mm256_mullo_epi32(jj, three);
             let gx = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp);
@@ -271,13 +326,14 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
                 _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
                 q.len = n + t.count_ones() as usize;
                 if q.len >= FLUSH {
-                    flush::<LIN>(c, &mut q, false, &mut out);
+                    flush::<LIN>(c, q, false, &mut out);
                 }
             }
             k0 += 8;
         }
+        i = next;
     }
-    flush::<LIN>(c, &mut q, true, &mut out);
+    flush::<LIN>(c, q, true, &mut out);
 }
 
 /// Run the kernel on the queue's full batches of eight (with `all`, also on the last,
@@ -342,11 +398,63 @@ unsafe fn kernel<const LIN: bool>(
             _mm512_mask_i32gather_pd::<8>(zero, m, $idx, $p)
         };
     }
-    let (vix, viy, viz) = (g!(i3, vp), g!(i3, vp.add(1)), g!(i3, vp.add(2)));
     let (vjx, vjy, vjz) = (g!(j3, vp), g!(j3, vp.add(1)), g!(j3, vp.add(2)));
-    let (wix, wiy, wiz) = (g!(i3, wp), g!(i3, wp.add(1)), g!(i3, wp.add(2)));
     let (wjx, wjy, wjz) = (g!(j3, wp), g!(j3, wp.add(1)), g!(j3, wp.add(2)));
-    let (ri, rj) = (g!(iv, rp), g!(jv, rp));
+    // the row side: the queue is in list order, so the lanes' rows are i0 and the few
+    // rows after it; their state is read as one window of particles i0.. and picked
+    // per lane by a permute (lanes five or more rows on, and the bed's last rows, by a
+    // gather)
+    let i0 = q.i[o] as usize;
+    let (vix, viy, viz, wix, wiy, wiz, ri, imi) = if i0 + 8 <= c.n {
+        let dv = _mm256_sub_epi32(iv, _mm256_set1_epi32(i0 as i32));
+        let far = m & _mm256_cmpgt_epu32_mask(dv, _mm256_set1_epi32(4));
+        let d1 = _mm512_cvtepu32_epi64(dv);
+        let ix = _mm512_cvtepu32_epi64(_mm256_mullo_epi32(dv, three));
+        let one64 = _mm512_set1_epi64(1);
+        let iy = _mm512_add_epi64(ix, one64);
+        let iz = _mm512_add_epi64(iy, one64);
+        let win3 = |p: *const f64| {
+            let a = _mm512_loadu_pd(p.add(3 * i0));
+            let b = _mm512_loadu_pd(p.add(3 * i0 + 8));
+            (
+                _mm512_permutex2var_pd(a, ix, b),
+                _mm512_permutex2var_pd(a, iy, b),
+                _mm512_permutex2var_pd(a, iz, b),
+            )
+        };
+        let (mut vix, mut viy, mut viz) = win3(vp);
+        let (mut wix, mut wiy, mut wiz) = win3(wp);
+        let mut ri = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(rp.add(i0)));
+        let mut imi = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(imp.add(i0)));
+        if far != 0 {
+            macro_rules! gf {
+                ($src:expr, $idx:expr, $p:expr) => {
+                    $src = _mm512_mask_i32gather_pd::<8>($src, far, $idx, $p)
+                };
+            }
+            gf!(vix, i3, vp);
+            gf!(viy, i3, vp.add(1));
+            gf!(viz, i3, vp.add(2));
+            gf!(wix, i3, wp);
+            gf!(wiy, i3, wp.add(1));
+            gf!(wiz, i3, wp.add(2));
+            gf!(ri, iv, rp);
+            gf!(imi, iv, imp);
+        }
+        (vix, viy, viz, wix, wiy, wiz, ri, imi)
+    } else {
+        (
+            g!(i3, vp),
+            g!(i3, vp.add(1)),
+            g!(i3, vp.add(2)),
+            g!(i3, wp),
+            g!(i3, wp.add(1)),
+            g!(i3, wp.add(2)),
+            g!(iv, rp),
+            g!(iv, imp),
+        )
+    };
+    let rj = g!(jv, rp);
     // r² and R_i + R_j again, as the scan computed them (the same operations, so the
     // same bits), instead of two more queue arrays to store and load
     let r2 = _mm512_add_pd(
@@ -354,7 +462,7 @@ unsafe fn kernel<const LIN: bool>(
         _mm512_mul_pd(dz, dz),
     );
     let rs = _mm512_add_pd(ri, rj);
-    let (imi, imj) = (g!(iv, imp), g!(jv, imp));
+    let imj = g!(jv, imp);
     let (hx, hy, hz) = (g!(q3, hp), g!(q3, hp.add(1)), g!(q3, hp.add(2)));
 
     use std::arch::x86_64::{_mm512_add_pd as ad, _mm512_mul_pd as mu, _mm512_sub_pd as sb};
