@@ -172,6 +172,26 @@ def test_lane_pass_gives_the_scalar_bits():
         np.testing.assert_array_equal(out[0][0][k], out[1][0][k], err_msg=k)
 
 
+def test_wall_skip_gives_the_same_bits():
+    """The gather's skip of walls out of reach (per chunk of 512 particles) changes no
+    bit: the settling bed (4 chunks over a floor, rebuilds, particles leaving and
+    touching the floor) with the skip on and off; the skip does take place."""
+    out = []
+    for cull in (True, False):
+        sim = settling_bed(2)
+        sim.engine.wall_cull = cull
+        sim.run_steps(300)
+        skipped = sim.engine.walls_skipped()
+        sim.run_steps(900)
+        assert (skipped > 0) is cull
+        out.append((snapshot(sim), sim.observables(), sim.engine.builds))
+    assert out[0][2] > 1
+    for k in out[0][0]:
+        np.testing.assert_array_equal(out[0][0][k], out[1][0][k], err_msg=k)
+    for k in out[0][1]:
+        np.testing.assert_array_equal(out[0][1][k], out[1][1][k], err_msg=k)
+
+
 def test_restart_continues_bit_for_bit(tmp_path):
     ref = settling_bed(2)
     ref.run_steps(1200)

@@ -99,6 +99,11 @@ pub struct Engine {
     /// particles, added up in chunk order into the wall's force (scratch).
     #[serde(skip)]
     wall_partial: Vec<V3>,
+    /// Per gather chunk: the box of its particles' positions at the last list build and
+    /// their largest radius, for the list build it was made at (scratch; see
+    /// [`Engine::chunk_boxes`]).
+    #[serde(skip)]
+    chunk_box: (u64, Vec<([V3; 2], f64)>),
     /// Use only the baseline pair and gather passes (not the AVX-512 variants), for
     /// comparisons; not part of the state (the variants give the same bits).
     #[serde(skip)]
@@ -108,6 +113,11 @@ pub struct Engine {
     /// bits either way).
     #[serde(skip, default = "yes")]
     pub lanes: bool,
+    /// Skip, per gather chunk, the walls that none of its particles can reach in the
+    /// step (see [`Engine::chunk_boxes`]); off for comparisons. Not part of the state
+    /// (the same bits either way).
+    #[serde(skip, default = "yes")]
+    pub wall_cull: bool,
     /// Prefetch in the pair pass and the gather: `None` where
     /// [`NeighborList::prefetch_pays`] and [`NeighborList::stream_prefetch_pays`], or
     /// forced on or off, for comparisons; not part of the state (the same bits either
@@ -277,8 +287,10 @@ impl Engine {
             timers: [0.0; 6],
             row_couple: Vec::new(),
             wall_partial: Vec::new(),
+            chunk_box: (0, Vec::new()),
             baseline_only: false,
             lanes: true,
+            wall_cull: true,
             prefetch: None,
             config,
         };
@@ -1106,6 +1118,59 @@ impl Engine {
         }
     }
 
+    /// Bring [`Engine::chunk_box`] up to date after a list build: per gather chunk, the
+    /// box of its particles' positions at the build and their largest radius (empty
+    /// before the first build). The gather uses it to skip walls out of reach.
+    fn chunk_boxes(&mut self) {
+        let nl = &self.nlist;
+        let p = &self.particles;
+        let n = p.len();
+        let nc = n.div_ceil(CHUNK);
+        if !self.wall_cull || nl.ref_pos.len() != n || self.walls.is_empty() {
+            self.chunk_box.1.clear();
+            return;
+        }
+        if self.chunk_box.0 == nl.builds && self.chunk_box.1.len() == nc {
+            return;
+        }
+        self.chunk_box = (
+            nl.builds,
+            (0..nc)
+                .into_par_iter()
+                .map(|c| {
+                    let (o, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                    let mut lo = [f64::INFINITY; 3];
+                    let mut hi = [f64::NEG_INFINITY; 3];
+                    let mut rmax: f64 = 0.0;
+                    for k in o..e {
+                        let x = nl.ref_pos[k];
+                        for a in 0..3 {
+                            lo[a] = lo[a].min(x[a]);
+                            hi[a] = hi[a].max(x[a]);
+                        }
+                        rmax = rmax.max(p.radius[k]);
+                    }
+                    ([lo, hi], rmax)
+                })
+                .collect(),
+        );
+    }
+
+    /// How many (gather chunk, wall) pairs the next evaluation skips as out of reach
+    /// (see [`Engine::wall_cull`]), at the current state: a diagnostic.
+    pub fn walls_skipped(&mut self) -> usize {
+        self.chunk_boxes();
+        let (reach, half_skin) = (self.nlist.reach, 0.5 * self.nlist.skin);
+        self.chunk_box
+            .1
+            .iter()
+            .zip(&self.wall_contacts.chunks)
+            .map(|(b, recs)| {
+                walls_out_of_reach(&self.walls, *b, reach, half_skin, recs).count_ones() as usize
+            })
+            .sum()
+    }
+
     /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
     /// forces.
     ///
@@ -1124,6 +1189,8 @@ impl Engine {
         self.wall_partial
             .resize(n.div_ceil(CHUNK) * wstride, [0.0; 3]);
         self.wall_contacts.resize(n);
+        self.chunk_boxes();
+        let nl = &self.nlist;
         let p = &mut self.particles;
         let refp = &nl.ref_pos;
         let have_ref = refp.len() == p.pos.len();
@@ -1147,6 +1214,8 @@ impl Engine {
             with_couples,
             with_frac,
             reach: nl.reach,
+            chunk_box: &self.chunk_box.1,
+            half_skin: 0.5 * nl.skin,
             row_couple: &self.row_couple,
             frac_b: &self.frac_b,
             frac_scale: self.frac_scale,
@@ -1638,6 +1707,42 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     }
 }
 
+/// The walls (bit w for wall w; none beyond 64 walls) that no particle of a gather chunk
+/// can reach in this step: the chunk's box of positions at the list build lies farther
+/// from the plane than half the skin (the rebuild test keeps every particle that close
+/// to its position at the build) plus the chunk's largest radius plus the reach, with a
+/// margin of 1e-9 of the coordinates for rounding, and the chunk holds no record of the
+/// wall (a contact or a bridge of the last step, which the gather must end). For those
+/// walls every particle of the chunk would take the apart-and-free path, which only
+/// adds +0 to its force.
+fn walls_out_of_reach(
+    walls: &[PlaneWall],
+    ([lo, hi], rmax): ([V3; 2], f64),
+    reach: f64,
+    half_skin: f64,
+    recs: &[WallContact],
+) -> u64 {
+    if walls.len() > 64 {
+        return 0;
+    }
+    let mut cull = 0;
+    for (w, wall) in walls.iter().enumerate() {
+        // the smallest signed distance of the box from the plane; the particles are
+        // within half the skin of a point of it
+        let mut dmin = -half_skin;
+        let mut size = norm(wall.point) + half_skin;
+        for a in 0..3 {
+            let (l, h) = (lo[a] - wall.point[a], hi[a] - wall.point[a]);
+            dmin += (wall.normal[a] * l).min(wall.normal[a] * h);
+            size += l.abs().max(h.abs());
+        }
+        if dmin - 1e-9 * size > rmax + reach && !recs.iter().any(|r| r.wall as usize == w) {
+            cull |= 1 << w;
+        }
+    }
+    cull
+}
+
 /// The relative velocity of the contact points of a pair, `v_ij - (R_i w_i + R_j w_j) x n`,
 /// split into its normal part `v_n = v_ij . n` (the spin part is normal to n) and its
 /// tangential part `v_t`. Computed from `d = x_i - x_j` and `u = 1/|d|`, so that only
@@ -1681,6 +1786,11 @@ struct GatherCtx<'a> {
     with_couples: bool,
     with_frac: bool,
     reach: f64,
+    /// Per chunk: its particles' box at the list build and largest radius (empty where
+    /// not known).
+    chunk_box: &'a [([V3; 2], f64)],
+    /// Half the skin: no particle is farther than this from its position at the build.
+    half_skin: f64,
     row_couple: &'a [V3],
     frac_b: &'a [f64],
     frac_scale: f64,
@@ -1764,6 +1874,8 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         with_couples,
         with_frac,
         reach,
+        chunk_box,
+        half_skin,
         row_couple,
         frac_b,
         frac_scale,
@@ -1808,6 +1920,9 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
     } else {
         &refp[..0]
     };
+    let cull = chunk_box
+        .get(c)
+        .map_or(0, |b| walls_out_of_reach(walls, *b, reach, half_skin, recs));
     let mut bad = usize::MAX;
     let mut m2: f64 = 0.0;
     for k in 0..len {
@@ -1852,6 +1967,11 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         // walls: the record of this particle and wall, if any (`cur` walks the
         // chunk's records in (slot, wall) order beside the particles)
         for (w, wall) in walls.iter().enumerate() {
+            if cull >> w & 1 != 0 {
+                // out of reach (see `cull`): the apart-and-free path's add of +0
+                f = add(f, [0.0; 3]);
+                continue;
+            }
             let at =
                 if cur < recs.len() && recs[cur].slot as usize == i && recs[cur].wall as usize == w
                 {
@@ -2006,4 +2126,44 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         recs.sort_unstable_by_key(|r| (r.slot, r.wall));
     }
     (bad, m2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The wall skip's geometry: a box of particles above a tilted plane is skipped only
+    /// beyond its largest radius plus the reach plus half the skin (on every side), and
+    /// never while the chunk holds a record of the wall.
+    #[test]
+    fn walls_out_of_reach_needs_radius_reach_skin_and_no_record() {
+        let n = scale([0.0, 0.6, 0.8], 1.0);
+        let wall = PlaneWall::new([0.1, 0.2, 0.3], n, 0, Motion::Fixed);
+        let (r, reach, half) = (1e-3, 2e-4, 5e-4);
+        // a cube of side 2 mm whose nearest corner lies `gap` above the plane
+        let boxed = |gap: f64| {
+            let corner = add(wall.point, scale(n, gap));
+            ([corner, add(corner, [2e-3, 2e-3, 2e-3])], r)
+        };
+        let free = |gap: f64, recs: &[WallContact]| {
+            walls_out_of_reach(std::slice::from_ref(&wall), boxed(gap), reach, half, recs) == 1
+        };
+        let need = r + reach + half;
+        assert!(free(need * 1.001, &[]));
+        assert!(!free(need * 0.999, &[]));
+        // without the reach, or without the skin, it would be skipped: both count
+        assert!(!free(r + half + 0.5 * reach, &[]));
+        assert!(!free(r + reach + 0.5 * half, &[]));
+        let rec = WallContact {
+            slot: 0,
+            wall: 0,
+            hist: [0.0; 4],
+            force: [0.0; 3],
+            extra: None,
+        };
+        assert!(!free(need * 2.0, &[rec]));
+        // beyond 64 walls: no skip at all
+        let many = vec![wall.clone(); 65];
+        assert_eq!(walls_out_of_reach(&many, boxed(1.0), reach, half, &[]), 0);
+    }
 }

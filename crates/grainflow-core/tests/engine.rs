@@ -455,3 +455,92 @@ fn wall_slots_of_particles_apart_from_a_wall_are_zero() {
     assert!(touched > 20 && left > 5, "touched {touched}, left {left}");
     assert!(e.nlist.builds > builds + 1);
 }
+
+/// The gather skips, per chunk, the walls that none of its particles can reach
+/// (`Engine::wall_cull`): a column of several chunks in a box with a floor, two side
+/// walls (one moving in), an oscillating lid and capillary bridges (a reach beyond
+/// contact) gives the same bits with the skip on and off, through list rebuilds, and
+/// the skip does take place.
+#[test]
+fn walls_out_of_reach_are_skipped_bit_for_bit() {
+    let (m, layers, a) = (12usize, 20usize, 1.0e-3);
+    let l = m as f64 * a;
+    let run = |cull: bool| {
+        let mut c = config(NormalKind::Hertz, [false, true, false], [l, l, 0.04]);
+        c.gravity = [0.0, 0.0, -9.81];
+        c.contact.tangential = TangentialKind::Mindlin;
+        c.contact.surface_tension = Some(0.07);
+        c.contact.contact_angle = Some(20.0);
+        c.contact.bridge_volume = Some(1e-13);
+        let wall = |point: [f64; 3], normal: [f64; 3], motion| WallConfig {
+            point,
+            normal,
+            material: "m".into(),
+            motion,
+        };
+        c.walls = vec![
+            floor(),
+            wall([0.0; 3], [1.0, 0.0, 0.0], MotionConfig::Fixed),
+            wall(
+                [l, 0.0, 0.0],
+                [-1.0, 0.0, 0.0],
+                MotionConfig::Velocity {
+                    velocity: [-0.05, 0.0, 0.0],
+                },
+            ),
+            wall(
+                [0.0, 0.0, layers as f64 * a + 2e-4],
+                [0.0, 0.0, -1.0],
+                MotionConfig::Oscillation {
+                    amplitude: [0.0, 0.0, 3e-4],
+                    frequency: 200.0,
+                },
+            ),
+        ];
+        let mut e = Engine::new(c).unwrap();
+        e.wall_cull = cull;
+        let mut s = 9u64;
+        let mut np = NewParticles::default();
+        for k in 0..m * m * layers {
+            let (x, y, z) = (k % m, (k / m) % m, k / (m * m));
+            np.position.push([
+                (x as f64 + 0.5) * a,
+                (y as f64 + 0.5) * a,
+                (z as f64 + 0.5) * a,
+            ]);
+            np.radius.push(a * (0.49 - 0.02 * lcg(&mut s)));
+            np.velocity
+                .push([0.1 * (lcg(&mut s) - 0.5), 0.1 * (lcg(&mut s) - 0.5), -0.05]);
+            np.angular_velocity.push([0.0; 3]);
+            np.material.push(0);
+            np.frozen.push(false);
+        }
+        e.add_particles(np).unwrap();
+        e.run_steps(1).unwrap();
+        let skipped_first = e.walls_skipped();
+        e.run_steps(3000).unwrap();
+        (e, skipped_first)
+    };
+    let ((mut on, skipped), (mut off, none)) = (run(true), run(false));
+    // several chunks, most of them far from the floor, the lid or a side wall
+    assert!(on.particles.len() > 4 * 512);
+    assert!(skipped >= 4, "skipped {skipped}");
+    assert!(on.walls_skipped() > 0 && none == 0 && off.walls_skipped() == 0);
+    assert!(on.nlist.builds > 2, "builds {}", on.nlist.builds);
+    assert!(on.nlist.reach > 0.0);
+    assert_eq!(on.particles.pos, off.particles.pos);
+    assert_eq!(on.particles.vel, off.particles.vel);
+    assert_eq!(on.particles.omega, off.particles.omega);
+    assert_eq!(on.particles.force, off.particles.force);
+    assert_eq!(on.observables(), off.observables());
+    for w in 0..4 {
+        for i in 0..on.particles.len() {
+            assert_eq!(on.wall_contacts.hist(i, w), off.wall_contacts.hist(i, w));
+            assert_eq!(on.wall_contacts.force(i, w), off.wall_contacts.force(i, w));
+        }
+    }
+    let touching = (0..on.particles.len())
+        .filter(|&i| (0..4).any(|w| on.wall_contacts.force(i, w) != [0.0; 3]))
+        .count();
+    assert!(touching > 100, "wall contacts {touching}");
+}

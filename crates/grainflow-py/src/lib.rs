@@ -133,6 +133,22 @@ impl Engine {
     fn lanes_apply(&self) -> bool {
         self.inner.lanes_apply()
     }
+
+    /// Whether the gather skips, per chunk, the walls out of every particle's reach
+    /// (default true; the same bits either way).
+    #[getter]
+    fn wall_cull(&self) -> bool {
+        self.inner.wall_cull
+    }
+    #[setter]
+    fn set_wall_cull(&mut self, on: bool) {
+        self.inner.wall_cull = on;
+    }
+
+    /// How many (chunk, wall) pairs the next evaluation skips as out of reach.
+    fn walls_skipped(&mut self) -> usize {
+        self.inner.walls_skipped()
+    }
     /// Steps done.
     #[getter]
     fn step(&self) -> u64 {
