@@ -166,7 +166,7 @@ class Engine:
         term) + Mindlin, or linear + linear history; one material, no reach, no rolling
         or fractional state; the CPU has AVX-512 (F, VL, BW, DQ); and the bed's list
         window fits the cache (on larger beds the scalar pass with its prefetch is
-        faster).
+        faster)."""
     @property
     def wall_cull(self) -> bool:
         """Whether the gather skips, per chunk of 512 particles, the walls that none of
@@ -175,7 +175,7 @@ class Engine:
     @wall_cull.setter
     def wall_cull(self, on: bool) -> None: ...
     def walls_skipped(self) -> int:
-        """How many (chunk, wall) pairs the next evaluation skips as out of reach.""""""
+        """How many (chunk, wall) pairs the next evaluation skips as out of reach."""
 
     @property
     def step(self) -> int:
