@@ -10,8 +10,10 @@ use crate::vec3::*;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Per-pair forces of the last evaluation, stored beside the list.
+/// Per-pair forces of the last evaluation, stored beside the list. `repr(C)`: the lane
+/// pass and the gather's wide variant read and write a slot as six consecutive `f64`.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct PairData {
     /// Force on i from j of the last evaluation (N); zero when not touching.
     pub force: V3,
