@@ -206,8 +206,11 @@ class Engine:
         built or restored (not saved in checkpoints).
 
         The keys are ``kick_drift``, ``rebuild_check``, ``rebuild``, ``pair_forces``,
-        ``gather_walls`` and ``kick`` (the second half kick now runs inside
-        ``gather_walls``, so ``kick`` only times the finiteness report).
+        ``gather_walls`` and ``kick``. The closing half kick, the finiteness test and
+        (on every step of a ``run_steps`` call but the last) the next step's opening
+        kick and drift run inside ``gather_walls``, so ``kick_drift`` times only the
+        opening of a call's first step, and ``kick`` (kept for its name) reads about
+        zero.
         """
 
     @property

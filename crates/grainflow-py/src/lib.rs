@@ -180,7 +180,8 @@ impl Engine {
         self.inner.nlist.builds
     }
     /// Seconds spent per phase of the step loop since build or restore:
-    /// dict of kick_drift, rebuild_check, rebuild, pair_forces, gather_walls, kick.
+    /// dict of kick_drift, rebuild_check, rebuild, pair_forces, gather_walls, kick (the
+    /// kicks and the drift of all but a call's first step run inside gather_walls).
     fn timers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new_bound(py);
         let names = [
