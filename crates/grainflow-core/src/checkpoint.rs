@@ -31,6 +31,7 @@ impl Engine {
         let mut e: Engine =
             bincode::deserialize(&bytes[8..]).map_err(|e| Error::Checkpoint(e.to_string()))?;
         e.nlist.sync_derived();
+        e.nlist.place_on_huge_pages(&e.particles);
         e.set_threads(threads)?;
         Ok(e)
     }

@@ -15,6 +15,7 @@ pub mod config;
 pub mod contact;
 pub mod domain;
 pub mod error;
+pub mod mem;
 pub mod neighbor;
 pub mod observe;
 #[cfg(target_arch = "x86_64")]

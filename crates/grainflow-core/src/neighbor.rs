@@ -355,6 +355,33 @@ impl NeighborList {
         bytes > STREAM_PREFETCH_L2 * l2_bytes()
     }
 
+    /// Put the large per-pair arrays of the list and the particles' state on huge pages
+    /// ([`crate::mem::advise_huge`]; called after each build and after a restore).
+    pub fn place_on_huge_pages(&self, p: &ParticleSet) {
+        use crate::mem::advise_huge;
+        advise_huge(&self.j);
+        advise_huge(&self.pairs);
+        advise_huge(&self.hist);
+        advise_huge(&self.hist_s);
+        advise_huge(&self.rev_pos);
+        advise_huge(&self.rev_pair);
+        advise_huge(&self.touched);
+        advise_huge(&self.shift);
+        advise_huge(&self.roll_hist);
+        advise_huge(&self.couples);
+        advise_huge(&self.ref_pos);
+        advise_huge(&p.pos);
+        advise_huge(&p.vel);
+        advise_huge(&p.omega);
+        advise_huge(&p.force);
+        advise_huge(&p.torque);
+        advise_huge(&p.radius);
+        advise_huge(&p.mass);
+        advise_huge(&p.inv_mass);
+        advise_huge(&p.inertia);
+        advise_huge(&p.inv_inertia);
+    }
+
     /// The law's whole history of list pair `k` (slot 3 from `hist_s`, else zero).
     pub fn hist_at(&self, k: usize) -> Hist {
         let h = self.hist[k];
@@ -631,6 +658,7 @@ impl NeighborList {
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();
         self.builds += 1;
+        self.place_on_huge_pages(p);
         self.sync_derived();
         perm
     }
