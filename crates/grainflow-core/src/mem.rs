@@ -37,6 +37,78 @@ pub fn advise_huge<T>(v: &[T]) {
 /// Whether [`advise_huge`] acts (process-wide; for comparisons).
 pub static HUGE_PAGES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
 
+/// A global allocator for programs built on the engine: allocations of 1 MiB or more are
+/// rounded up to whole 2 MiB pages, aligned to 2 MiB and advised onto huge pages before
+/// first use (so also arrays of 1 to 4 MiB, such as the particles' state of an 80k bed,
+/// get whole huge pages); everything else goes to the system allocator unchanged. The
+/// choice depends on the size alone, so `dealloc` and `realloc` see the same layout.
+pub struct HugeAlloc;
+
+const LARGE: usize = 1 << 20;
+const PAGE: usize = 2 << 20;
+
+impl HugeAlloc {
+    fn big(layout: std::alloc::Layout) -> Option<std::alloc::Layout> {
+        (layout.size() >= LARGE)
+            .then(|| {
+                std::alloc::Layout::from_size_align(
+                    layout.size().div_ceil(PAGE) * PAGE,
+                    layout.align().max(PAGE),
+                )
+                .ok()
+            })
+            .flatten()
+    }
+}
+
+// SAFETY: every call is passed to `System` with a valid layout; a large layout is
+// replaced by the same rounded and aligned layout in `alloc`, `alloc_zeroed` and
+// `dealloc` alike (it depends only on the requested size and alignment).
+unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        match Self::big(layout) {
+            Some(l) => {
+                let p = std::alloc::System.alloc(l);
+                if !p.is_null() {
+                    advise_fresh(p, l.size());
+                }
+                p
+            }
+            None => std::alloc::System.alloc(layout),
+        }
+    }
+    unsafe fn alloc_zeroed(&self, layout: std::alloc::Layout) -> *mut u8 {
+        match Self::big(layout) {
+            Some(l) => {
+                let p = std::alloc::System.alloc(l);
+                if !p.is_null() {
+                    advise_fresh(p, l.size());
+                    std::ptr::write_bytes(p, 0, l.size());
+                }
+                p
+            }
+            None => std::alloc::System.alloc_zeroed(layout),
+        }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        match Self::big(layout) {
+            Some(l) => std::alloc::System.dealloc(ptr, l),
+            None => std::alloc::System.dealloc(ptr, layout),
+        }
+    }
+}
+
+/// `madvise(MADV_HUGEPAGE)` on a fresh 2 MiB-aligned block (no collapse: the pages are
+/// backed by huge pages as they are first touched).
+unsafe fn advise_fresh(p: *mut u8, bytes: usize) {
+    #[cfg(target_os = "linux")]
+    if HUGE_PAGES.load(std::sync::atomic::Ordering::Relaxed) {
+        libc::madvise(p as *mut libc::c_void, bytes, libc::MADV_HUGEPAGE);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (p, bytes);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -52,5 +124,27 @@ mod tests {
             .iter()
             .enumerate()
             .all(|(k, &x)| x == k as u64 * 2654435761));
+    }
+
+    /// The allocator hands out large blocks 2 MiB-aligned, zeroed where asked, and
+    /// small ones as the system does; a block can be written, grown and freed.
+    #[test]
+    fn huge_alloc_aligns_large_blocks() {
+        use std::alloc::{GlobalAlloc, Layout};
+        let a = HugeAlloc;
+        unsafe {
+            let l = Layout::from_size_align(3 << 20, 8).unwrap();
+            let p = a.alloc_zeroed(l);
+            assert!(!p.is_null() && (p as usize).is_multiple_of(PAGE));
+            assert!((0..l.size()).step_by(4096).all(|k| *p.add(k) == 0));
+            p.add(l.size() - 1).write(7);
+            let q = a.realloc(p, l, 5 << 20);
+            assert!(!q.is_null() && (q as usize).is_multiple_of(PAGE) && *q.add(l.size() - 1) == 7);
+            a.dealloc(q, Layout::from_size_align(5 << 20, 8).unwrap());
+            let s = Layout::from_size_align(100, 8).unwrap();
+            let r = a.alloc(s);
+            assert!(!r.is_null());
+            a.dealloc(r, s);
+        }
     }
 }

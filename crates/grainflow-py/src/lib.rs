@@ -9,6 +9,10 @@ use pyo3::exceptions::{PyFloatingPointError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
+/// Large arrays on 2 MiB-aligned, huge-page-advised memory (`grainflow_core::mem`).
+#[global_allocator]
+static ALLOC: grainflow_core::mem::HugeAlloc = grainflow_core::mem::HugeAlloc;
+
 fn err(e: Error) -> PyErr {
     match e {
         Error::Invalid { .. } => PyValueError::new_err(e.to_string()),
