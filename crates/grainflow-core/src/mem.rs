@@ -78,17 +78,15 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
         }
     }
     unsafe fn alloc_zeroed(&self, layout: std::alloc::Layout) -> *mut u8 {
-        match Self::big(layout) {
-            Some(l) => {
-                let p = std::alloc::System.alloc(l);
-                if !p.is_null() {
-                    advise_fresh(p, l.size());
-                    std::ptr::write_bytes(p, 0, l.size());
-                }
-                p
-            }
-            None => std::alloc::System.alloc_zeroed(layout),
+        if Self::big(layout).is_none() {
+            return std::alloc::System.alloc_zeroed(layout);
         }
+        // after the advice, so the zeroing faults the block in as huge pages
+        let p = self.alloc(layout);
+        if !p.is_null() {
+            std::ptr::write_bytes(p, 0, layout.size());
+        }
+        p
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
         match Self::big(layout) {

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Per-pair forces of the last evaluation, stored beside the list. `repr(C)`: the lane
-/// pass and the gather's wide variant read and write a slot as six consecutive `f64`.
+/// pass writes a slot as six consecutive `f64`.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
 #[repr(C)]
 pub struct PairData {

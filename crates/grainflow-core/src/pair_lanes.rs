@@ -405,9 +405,9 @@ unsafe fn kernel<const LIN: bool>(
     // per lane by a permute (lanes five or more rows on, and the bed's last rows, by a
     // gather)
     let i0 = q.i[o] as usize;
-    let (vix, viy, viz, wix, wiy, wiz, ri, imi) = if i0 + 8 <= c.n {
+    let (mut vix, mut viy, mut viz, mut wix, mut wiy, mut wiz, mut ri, mut imi);
+    let far = if i0 + 8 <= c.n {
         let dv = _mm256_sub_epi32(iv, _mm256_set1_epi32(i0 as i32));
-        let far = m & _mm256_cmpgt_epu32_mask(dv, _mm256_set1_epi32(4));
         let d1 = _mm512_cvtepu32_epi64(dv);
         let ix = _mm512_cvtepu32_epi64(_mm256_mullo_epi32(dv, three));
         let one64 = _mm512_set1_epi64(1);
@@ -422,38 +422,31 @@ unsafe fn kernel<const LIN: bool>(
                 _mm512_permutex2var_pd(a, iz, b),
             )
         };
-        let (mut vix, mut viy, mut viz) = win3(vp);
-        let (mut wix, mut wiy, mut wiz) = win3(wp);
-        let mut ri = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(rp.add(i0)));
-        let mut imi = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(imp.add(i0)));
-        if far != 0 {
-            macro_rules! gf {
-                ($src:expr, $idx:expr, $p:expr) => {
-                    $src = _mm512_mask_i32gather_pd::<8>($src, far, $idx, $p)
-                };
-            }
-            gf!(vix, i3, vp);
-            gf!(viy, i3, vp.add(1));
-            gf!(viz, i3, vp.add(2));
-            gf!(wix, i3, wp);
-            gf!(wiy, i3, wp.add(1));
-            gf!(wiz, i3, wp.add(2));
-            gf!(ri, iv, rp);
-            gf!(imi, iv, imp);
-        }
-        (vix, viy, viz, wix, wiy, wiz, ri, imi)
+        (vix, viy, viz) = win3(vp);
+        (wix, wiy, wiz) = win3(wp);
+        ri = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(rp.add(i0)));
+        imi = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(imp.add(i0)));
+        m & _mm256_cmpgt_epu32_mask(dv, _mm256_set1_epi32(4))
     } else {
-        (
-            g!(i3, vp),
-            g!(i3, vp.add(1)),
-            g!(i3, vp.add(2)),
-            g!(i3, wp),
-            g!(i3, wp.add(1)),
-            g!(i3, wp.add(2)),
-            g!(iv, rp),
-            g!(iv, imp),
-        )
+        // the bed's last rows: every lane gathered
+        (vix, viy, viz, wix, wiy, wiz, ri, imi) = (zero, zero, zero, zero, zero, zero, zero, zero);
+        m
     };
+    if far != 0 {
+        macro_rules! gf {
+            ($src:expr, $idx:expr, $p:expr) => {
+                $src = _mm512_mask_i32gather_pd::<8>($src, far, $idx, $p)
+            };
+        }
+        gf!(vix, i3, vp);
+        gf!(viy, i3, vp.add(1));
+        gf!(viz, i3, vp.add(2));
+        gf!(wix, i3, wp);
+        gf!(wiy, i3, wp.add(1));
+        gf!(wiz, i3, wp.add(2));
+        gf!(ri, iv, rp);
+        gf!(imi, iv, imp);
+    }
     let rj = g!(jv, rp);
     // r² and R_i + R_j again, as the scan computed them (the same operations, so the
     // same bits), instead of two more queue arrays to store and load

@@ -2133,8 +2133,8 @@ mod tests {
     use super::*;
 
     /// The wall skip's geometry: a box of particles above a tilted plane is skipped only
-    /// beyond its largest radius plus the reach plus half the skin (on every side), and
-    /// never while the chunk holds a record of the wall.
+    /// beyond its largest radius plus the reach plus half the skin (along the normal),
+    /// and never while the chunk holds a record of the wall.
     #[test]
     fn walls_out_of_reach_needs_radius_reach_skin_and_no_record() {
         let n = scale([0.0, 0.6, 0.8], 1.0);

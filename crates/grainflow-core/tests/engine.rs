@@ -89,6 +89,33 @@ fn random_particles(n: usize, l: f64, r: f64, seed: u64) -> NewParticles {
     np
 }
 
+/// A simple cubic stack of `m` x `m` x `layers` spheres at spacing `a`, lowest centres at
+/// `a / 2 + z0`; `each` gives the radius, velocity and frozen flag of the sphere at
+/// lattice index `[x, y, z]` (drawing from the generator in `seed`).
+fn lattice(
+    (m, layers, a, z0): (usize, usize, f64, f64),
+    seed: u64,
+    mut each: impl FnMut(&mut u64, [usize; 3]) -> (f64, [f64; 3], bool),
+) -> NewParticles {
+    let mut s = seed;
+    let mut np = NewParticles::default();
+    for k in 0..m * m * layers {
+        let c = [k % m, (k / m) % m, k / (m * m)];
+        np.position.push([
+            (c[0] as f64 + 0.5) * a,
+            (c[1] as f64 + 0.5) * a,
+            (c[2] as f64 + 0.5) * a + z0,
+        ]);
+        let (r, v, frozen) = each(&mut s, c);
+        np.radius.push(r);
+        np.velocity.push(v);
+        np.angular_velocity.push([0.0; 3]);
+        np.material.push(0);
+        np.frozen.push(frozen);
+    }
+    np
+}
+
 /// issue 2: the Verlet list holds every touching pair, for size ratios of 3, across
 /// periodic boundaries, after many rebuilds (brute force comparison).
 #[test]
@@ -313,26 +340,15 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         }
         c.walls = vec![floor()];
         let mut e = Engine::new(c).unwrap();
-        let mut s = 5u64;
-        let mut np = NewParticles::default();
-        for k in 0..m * m * m {
-            let (x, y, z) = (k % m, (k / m) % m, k / (m * m));
-            np.position.push([
-                (x as f64 + 0.5) * a,
-                (y as f64 + 0.5) * a,
-                (z as f64 + 0.5) * a + 1e-5,
-            ]);
+        let np = lattice((m, m, a, 1e-5), 5, |s, [_, _, z]| {
             // radii 0.4996 to 0.5002 of the spacing: neighbours overlap by up to
             // 0.04 % of a or are up to 0.08 % of a apart
-            np.radius.push(a * (0.5002 - 0.0006 * lcg(&mut s)));
-            np.velocity
-                .push([0.2 * (lcg(&mut s) - 0.5), 0.2 * (lcg(&mut s) - 0.5), -0.1]);
-            np.angular_velocity.push([0.0; 3]);
-            np.material.push(0);
+            let r = a * (0.5002 - 0.0006 * lcg(s));
+            let v = [0.2 * (lcg(s) - 0.5), 0.2 * (lcg(s) - 0.5), -0.1];
             // the bottom layer frozen: frozen pairs that touch take the lane pass's
             // scalar branch (their m* has the other formula)
-            np.frozen.push(z == 0);
-        }
+            (r, v, z == 0)
+        });
         e.add_particles(np).unwrap();
         e.baseline_only = baseline;
         e.prefetch = Some(prefetch);
@@ -499,22 +515,14 @@ fn walls_out_of_reach_are_skipped_bit_for_bit() {
         ];
         let mut e = Engine::new(c).unwrap();
         e.wall_cull = cull;
-        let mut s = 9u64;
-        let mut np = NewParticles::default();
-        for k in 0..m * m * layers {
-            let (x, y, z) = (k % m, (k / m) % m, k / (m * m));
-            np.position.push([
-                (x as f64 + 0.5) * a,
-                (y as f64 + 0.5) * a,
-                (z as f64 + 0.5) * a,
-            ]);
-            np.radius.push(a * (0.49 - 0.02 * lcg(&mut s)));
-            np.velocity
-                .push([0.1 * (lcg(&mut s) - 0.5), 0.1 * (lcg(&mut s) - 0.5), -0.05]);
-            np.angular_velocity.push([0.0; 3]);
-            np.material.push(0);
-            np.frozen.push(false);
-        }
+        let np = lattice((m, layers, a, 0.0), 9, |s, _| {
+            let r = a * (0.49 - 0.02 * lcg(s));
+            (
+                r,
+                [0.1 * (lcg(s) - 0.5), 0.1 * (lcg(s) - 0.5), -0.05],
+                false,
+            )
+        });
         e.add_particles(np).unwrap();
         e.run_steps(1).unwrap();
         let skipped_first = e.walls_skipped();
