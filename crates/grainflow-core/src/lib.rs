@@ -15,6 +15,8 @@ pub mod config;
 pub mod contact;
 pub mod domain;
 pub mod error;
+#[cfg(target_arch = "x86_64")]
+mod gather_lanes;
 pub mod mem;
 pub mod neighbor;
 pub mod observe;

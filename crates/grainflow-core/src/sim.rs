@@ -1220,6 +1220,7 @@ impl Engine {
             frac_b: &self.frac_b,
             frac_scale: self.frac_scale,
             stream_prefetch: self.prefetch.unwrap_or_else(|| nl.stream_prefetch_pays()),
+            lanes: self.lanes && !self.baseline_only && lanes_isa(),
             pairs: &nl.pairs,
             rev_start: &nl.rev_start,
             rev_pair: &nl.rev_pair,
@@ -1796,6 +1797,9 @@ struct GatherCtx<'a> {
     frac_scale: f64,
     /// Prefetch the particle [`GATHER_AHEAD`] slots ahead.
     stream_prefetch: bool,
+    /// Use the lane tail (`gather_lanes`) where a block allows it: [`Engine::lanes`],
+    /// not [`Engine::baseline_only`], and the CPU has the instructions ([`lanes_isa`]).
+    lanes: bool,
     pairs: &'a [PairData],
     rev_start: &'a [u32],
     rev_pair: &'a [u32],
@@ -1880,6 +1884,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         frac_b,
         frac_scale,
         stream_prefetch,
+        lanes,
         pairs,
         rev_start,
         rev_pair,
@@ -1925,7 +1930,53 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         .map_or(0, |b| walls_out_of_reach(walls, *b, reach, half_skin, recs));
     let mut bad = usize::MAX;
     let mut m2: f64 = 0.0;
-    for k in 0..len {
+    let mut k_first = 0;
+    // the block's common case in lanes: every wall out of reach, no couples
+    #[cfg(target_arch = "x86_64")]
+    if let Some((half, open)) = kick {
+        let every = match walls.len() {
+            0..=63 => (1u64 << walls.len()) - 1,
+            _ => u64::MAX,
+        };
+        let all_out = walls.len() <= 64 && cull == every;
+        if lanes && !with_couples && all_out {
+            // SAFETY: `lanes` only where `lanes_isa` found AVX-512 F, VL and DQ; the
+            // slices are the block's (`rev_start` one longer), within `pairs`.
+            let (b, d2, done) = unsafe {
+                crate::gather_lanes::tail(crate::gather_lanes::Tail {
+                    fo: &mut *fo,
+                    to: &mut *to,
+                    vc: &mut *vc,
+                    wc: &mut *wc,
+                    pc: &mut *pc,
+                    radius,
+                    mass,
+                    inertia,
+                    inv_mass,
+                    inv_inertia,
+                    refp,
+                    rev_start,
+                    pairs,
+                    walls: walls.len(),
+                    g,
+                    gb,
+                    half,
+                    open,
+                    dt_full,
+                    stream_prefetch,
+                    ahead: GATHER_AHEAD,
+                })
+            };
+            if b != usize::MAX {
+                bad = o + b;
+            }
+            m2 = d2;
+            k_first = done;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = lanes;
+    for k in k_first..len {
         let i = o + k;
         let (vi, wi) = (vc[k], wc[k]);
         // the pair pass left the sums over i's own row in force/torque
