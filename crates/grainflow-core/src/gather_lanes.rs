@@ -119,21 +119,67 @@ unsafe fn components(v: [__m512d; 3]) -> [__m512d; 3] {
     [x, y, z]
 }
 
-/// Whether any of the 24 numbers is a NaN or an infinity, per particle (bit l).
+/// The numbers (by their place among the 24) that are a NaN or an infinity.
 #[inline(always)]
 unsafe fn non_finite(v: [__m512d; 3]) -> u32 {
     // QNaN, SNaN, +inf, -inf
     const CLASS: i32 = 0x01 | 0x80 | 0x08 | 0x10;
-    let m = (_mm512_fpclass_pd_mask::<CLASS>(v[0]) as u32)
+    (_mm512_fpclass_pd_mask::<CLASS>(v[0]) as u32)
         | (_mm512_fpclass_pd_mask::<CLASS>(v[1]) as u32) << 8
-        | (_mm512_fpclass_pd_mask::<CLASS>(v[2]) as u32) << 16;
-    let mut p = 0u32;
-    for l in 0..8 {
-        if m >> (3 * l) & 7 != 0 {
-            p |= 1 << l;
+        | (_mm512_fpclass_pd_mask::<CLASS>(v[2]) as u32) << 16
+}
+
+/// The pair sums of particles `k0..k0 + 8`, per particle, as the scalar pass: the row
+/// sum minus the reverse slots in order, then +0 for each wall (all out of reach).
+#[inline(always)]
+unsafe fn sums(t: &mut Tail<'_>, k0: usize) {
+    for k in k0..k0 + 8 {
+        let (mut f, mut cs) = (t.fo[k], t.to[k]);
+        let (s, e) = (t.rev_start[k] as usize, t.rev_start[k + 1] as usize);
+        for pd in t.pairs.get_unchecked(s..e) {
+            f = sub(f, pd.force);
+            cs = add(cs, pd.cross);
+        }
+        for _ in 0..t.walls {
+            f = add(f, [0.0; 3]);
+        }
+        t.fo[k] = f;
+        t.to[k] = cs;
+    }
+}
+
+/// Prefetch what the group of eight particles from `ka` reads: their reverse slots
+/// (the first 192 B of each particle's), the 24 numbers of each state array and the
+/// 8 of each per-particle scalar (a prefetch never faults).
+#[inline(always)]
+unsafe fn prefetch_group(t: &Tail<'_>, ka: usize) {
+    let line = |p: *const f64| _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+    let three = |p: *const V3| {
+        let p = p.wrapping_add(ka) as *const f64;
+        line(p);
+        line(p.wrapping_add(8));
+        line(p.wrapping_add(16));
+    };
+    for k in ka..(ka + 8).min(t.fo.len()) {
+        let sp = t.pairs.as_ptr().wrapping_add(t.rev_start[k] as usize) as *const f64;
+        for off in [0, 8, 16] {
+            line(sp.wrapping_add(off));
         }
     }
-    p
+    three(t.fo.as_ptr());
+    three(t.to.as_ptr());
+    three(t.vc.as_ptr());
+    three(t.wc.as_ptr());
+    three(t.pc.as_ptr());
+    if !t.refp.is_empty() {
+        three(t.refp.as_ptr());
+    }
+    for a in [t.radius, t.mass, t.inv_mass, t.inv_inertia] {
+        line(a.as_ptr().wrapping_add(ka));
+    }
+    if t.gb > 0.0 {
+        line(t.inertia.as_ptr().wrapping_add(ka));
+    }
 }
 
 /// The gather of particles `0..len / 8 * 8` of a block (see the module note); returns
@@ -166,42 +212,17 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
     let gbv = _mm512_set1_pd(t.gb);
     let mut m2v = _mm512_setzero_pd();
     let mut bad = usize::MAX;
-    // the pair sums of a group of eight, per particle, as the scalar pass (the walls
-    // add +0 each); done one group ahead, so that their stores have left the store
-    // buffer when the vector code reads them back as whole vectors
-    let sums = |t: &mut Tail<'_>, k0: usize| {
-        for k in k0..k0 + 8 {
-            if t.stream_prefetch {
-                let ka = (k + t.ahead).min(len - 1);
-                let sp = t.pairs.as_ptr().wrapping_add(t.rev_start[ka] as usize) as *const i8;
-                for off in [0, 64, 128] {
-                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
-                }
-                _mm_prefetch::<_MM_HINT_T0>(t.fo.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(t.to.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(t.pc.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(t.vc.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(t.wc.as_ptr().add(ka) as *const i8);
-            }
-            let (mut f, mut cs) = (t.fo[k], t.to[k]);
-            let (s, e) = (t.rev_start[k] as usize, t.rev_start[k + 1] as usize);
-            for pd in t.pairs.get_unchecked(s..e) {
-                f = sub(f, pd.force);
-                cs = add(cs, pd.cross);
-            }
-            for _ in 0..t.walls {
-                f = add(f, [0.0; 3]);
-            }
-            t.fo[k] = f;
-            t.to[k] = cs;
-        }
-    };
     let mut t = t;
+    // the pair sums are done one group ahead, so that their stores have left the store
+    // buffer when the vector code reads them back as whole vectors
     if done > 0 {
         sums(&mut t, 0);
     }
     let mut k0 = 0;
     while k0 < done {
+        if t.stream_prefetch {
+            prefetch_group(&t, (k0 + t.ahead).min(len - 1));
+        }
         if k0 + 8 < done {
             sums(&mut t, k0 + 8);
         }
@@ -253,7 +274,8 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
         if bad == usize::MAX {
             let nf = non_finite(v) | non_finite(w) | non_finite(x);
             if nf != 0 {
-                bad = k0 + nf.trailing_zeros() as usize;
+                // the first number's particle
+                bad = k0 + nf.trailing_zeros() as usize / 3;
             }
         }
         if t.open {
