@@ -131,21 +131,66 @@ unsafe fn non_finite(v: [__m512d; 3]) -> u32 {
 
 /// The pair sums of particles `k0..k0 + 8`, per particle, as the scalar pass: the row
 /// sum minus the reverse slots in order, then +0 for each wall (all out of reach).
+///
+/// A particle's force and torque sum are worked on as one vector `[F, n x F_t sum]`, and
+/// each slot `[F, n x F_t]` is one load with its force negated (`x - y` is `x + (-y)`,
+/// to the bit). Every particle takes [`SLOTS`] masked steps, whatever its number of
+/// slots (98 % of the bench's particles have at most eight): a loop of its own length
+/// would end with a mispredicted branch for most particles. The results go to `out`
+/// (forces, then torque sums, each as eight `[f64; 3]`), not back to the particle
+/// arrays, so that the vector code can read them as whole vectors.
 #[inline(always)]
-unsafe fn sums(t: &mut Tail<'_>, k0: usize) {
+unsafe fn sums(t: &Tail<'_>, k0: usize, out: &mut Group) {
+    const F: __mmask8 = 0b0000_0111;
+    const C: __mmask8 = 0b0011_1000;
+    let zero = _mm512_setzero_pd();
+    let neg = _mm512_castsi512_pd(_mm512_setr_epi64(
+        i64::MIN,
+        i64::MIN,
+        i64::MIN,
+        0,
+        0,
+        0,
+        0,
+        0,
+    ));
+    let fo = t.fo.as_ptr() as *const f64;
+    let to = t.to.as_ptr() as *const f64;
+    let pairs = t.pairs.as_ptr() as *const f64;
+    let (bf, bc) = (out.f.as_mut_ptr(), out.c.as_mut_ptr());
     for k in k0..k0 + 8 {
-        let (mut f, mut cs) = (t.fo[k], t.to[k]);
+        // lanes 0-2 the force, 3-5 the torque sum (read from three numbers before its
+        // particle: the masked lanes are not read)
+        let f = _mm512_maskz_loadu_pd(F, fo.add(3 * k));
+        let mut acc = _mm512_mask_loadu_pd(f, C, to.wrapping_add(3 * k).wrapping_sub(3));
         let (s, e) = (t.rev_start[k] as usize, t.rev_start[k + 1] as usize);
-        for pd in t.pairs.get_unchecked(s..e) {
-            f = sub(f, pd.force);
-            cs = add(cs, pd.cross);
+        let p = pairs.wrapping_add(6 * s);
+        for q in 0..SLOTS {
+            let m: __mmask8 = if s + q < e { F | C } else { 0 };
+            let pd = _mm512_xor_pd(_mm512_maskz_loadu_pd(m, p.wrapping_add(6 * q)), neg);
+            acc = _mm512_mask_add_pd(acc, m, acc, pd);
+        }
+        for q in s + SLOTS..e {
+            let pd = _mm512_xor_pd(_mm512_maskz_loadu_pd(F | C, pairs.add(6 * q)), neg);
+            acc = _mm512_add_pd(acc, pd);
         }
         for _ in 0..t.walls {
-            f = add(f, [0.0; 3]);
+            acc = _mm512_mask_add_pd(acc, F, acc, zero);
         }
-        t.fo[k] = f;
-        t.to[k] = cs;
+        let l = k - k0;
+        _mm512_mask_storeu_pd(bf.add(3 * l), F, acc);
+        _mm512_mask_storeu_pd(bc.wrapping_add(3 * l).wrapping_sub(3), C, acc);
     }
+}
+
+/// Masked slot steps per particle in [`sums`] (the rest, if any, in a loop).
+const SLOTS: usize = 8;
+
+/// The pair sums of one group of eight (see [`sums`]).
+#[repr(C, align(64))]
+struct Group {
+    f: [f64; 24],
+    c: [f64; 24],
 }
 
 /// Prefetch what the group of eight particles from `ka` reads: their reverse slots
@@ -212,25 +257,36 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
     let gbv = _mm512_set1_pd(t.gb);
     let mut m2v = _mm512_setzero_pd();
     let mut bad = usize::MAX;
-    let mut t = t;
-    // the pair sums are done one group ahead, so that their stores have left the store
-    // buffer when the vector code reads them back as whole vectors
+    // the pair sums are done one group ahead (into the other of two buffers), so that
+    // their stores have left the store buffer when the vector code reads them back as
+    // whole vectors
+    let mut groups = [
+        Group {
+            f: [0.0; 24],
+            c: [0.0; 24],
+        },
+        Group {
+            f: [0.0; 24],
+            c: [0.0; 24],
+        },
+    ];
     if done > 0 {
-        sums(&mut t, 0);
+        sums(&t, 0, &mut groups[0]);
     }
     let mut k0 = 0;
     while k0 < done {
         if t.stream_prefetch {
             prefetch_group(&t, (k0 + t.ahead).min(len - 1));
         }
+        let g = (k0 / 8) & 1;
         if k0 + 8 < done {
-            sums(&mut t, k0 + 8);
+            sums(&t, k0 + 8, &mut groups[g ^ 1]);
         }
         let ld1 = |a: &[f64]| _mm512_loadu_pd(a.as_ptr().add(k0));
         let fo = t.fo.as_mut_ptr().add(k0);
         let to = t.to.as_mut_ptr().add(k0);
-        let mut f = load3(fo);
-        let cs = load3(to);
+        let mut f = load3(groups[g].f.as_ptr() as *const V3);
+        let cs = load3(groups[g].c.as_ptr() as *const V3);
         // t = n x F_t sum times -R
         let nr = spread(_mm512_xor_pd(ld1(t.radius), _mm512_set1_pd(-0.0)));
         let mut tq = map2(cs, nr, |a, b| _mm512_mul_pd(a, b));
