@@ -1171,6 +1171,30 @@ impl Engine {
             .sum()
     }
 
+    /// How many gather blocks the next evaluation runs in lanes (`gather_lanes`): those
+    /// where every wall is out of reach (see [`Engine::walls_skipped`]), without rolling
+    /// or twisting couples, where [`Engine::lanes`] is on and the CPU has AVX-512 F, VL
+    /// and DQ ([`lanes_isa`]); at the current state, a diagnostic.
+    pub fn gather_lane_blocks(&mut self) -> usize {
+        if !self.lanes || self.baseline_only || !lanes_isa() || self.nlist.with_couples {
+            return 0;
+        }
+        self.chunk_boxes();
+        let (reach, half_skin) = (self.nlist.reach, 0.5 * self.nlist.skin);
+        let nw = self.walls.len();
+        self.chunk_box
+            .1
+            .iter()
+            .zip(&self.wall_contacts.chunks)
+            .filter(|(b, recs)| {
+                every_wall(
+                    nw,
+                    walls_out_of_reach(&self.walls, **b, reach, half_skin, recs),
+                )
+            })
+            .count()
+    }
+
     /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
     /// forces.
     ///
@@ -1708,6 +1732,16 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     }
 }
 
+/// Whether `cull` (from [`walls_out_of_reach`]) holds every one of `nw` walls (true
+/// without walls).
+fn every_wall(nw: usize, cull: u64) -> bool {
+    match nw {
+        0..=63 => cull == (1u64 << nw) - 1,
+        64 => cull == u64::MAX,
+        _ => false,
+    }
+}
+
 /// The walls (bit w for wall w; none beyond 64 walls) that no particle of a gather chunk
 /// can reach in this step: the chunk's box of positions at the list build lies farther
 /// from the plane than half the skin (the rebuild test keeps every particle that close
@@ -1934,12 +1968,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
     // the block's common case in lanes: every wall out of reach, no couples
     #[cfg(target_arch = "x86_64")]
     if let Some((half, open)) = kick {
-        let every = match walls.len() {
-            0..=63 => (1u64 << walls.len()) - 1,
-            _ => u64::MAX,
-        };
-        let all_out = walls.len() <= 64 && cull == every;
-        if lanes && !with_couples && all_out {
+        if lanes && !with_couples && every_wall(walls.len(), cull) {
             // SAFETY: `lanes` only where `lanes_isa` found AVX-512 F, VL and DQ; the
             // slices are the block's (`rev_start` one longer), within `pairs`.
             let (b, d2, done) = unsafe {

@@ -552,3 +552,81 @@ fn walls_out_of_reach_are_skipped_bit_for_bit() {
         .count();
     assert!(touching > 100, "wall contacts {touching}");
 }
+
+/// The gather in lanes (`gather_lanes`, for blocks with every wall out of reach and no
+/// couples) gives the scalar gather's bits: a settling column of 1815 spheres (three
+/// full blocks of 512 and one of 279, whose last seven particles take the scalar code)
+/// between a floor and a lid that oscillates far above, under gravity and background
+/// damping, with Hertz + Mindlin; with the lanes on and off, through list rebuilds.
+/// Non-finite state is caught at the same particle both ways. On a CPU without AVX-512
+/// both runs take the scalar passes (and the test says so).
+#[test]
+fn gather_lanes_match_the_scalar_gather_bit_for_bit() {
+    let (m, layers, a) = (11usize, 15usize, 1.0e-3);
+    let l = m as f64 * a;
+    let build = |lanes: bool| {
+        let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 0.05]);
+        c.gravity = [0.0, 0.0, -9.81];
+        c.background_damping = 3.0;
+        c.contact.tangential = TangentialKind::Mindlin;
+        c.walls = vec![
+            floor(),
+            WallConfig {
+                point: [0.0, 0.0, 0.04],
+                normal: [0.0, 0.0, -1.0],
+                material: "m".into(),
+                motion: MotionConfig::Oscillation {
+                    amplitude: [0.0, 0.0, 1e-3],
+                    frequency: 50.0,
+                },
+            },
+        ];
+        let mut e = Engine::new(c).unwrap();
+        e.lanes = lanes;
+        let np = lattice((m, layers, a, 2e-4), 21, |s, _| {
+            let r = a * (0.49 - 0.03 * lcg(s));
+            let v = [
+                0.2 * (lcg(s) - 0.5),
+                0.2 * (lcg(s) - 0.5),
+                0.2 * (lcg(s) - 0.5),
+            ];
+            (r, v, false)
+        });
+        e.add_particles(np).unwrap();
+        e
+    };
+    let run = |lanes: bool| {
+        let mut e = build(lanes);
+        e.run_steps(1).unwrap();
+        let blocks = e.gather_lane_blocks();
+        e.run_steps(2000).unwrap();
+        (e, blocks)
+    };
+    let ((on, blocks), (off, none)) = (run(true), run(false));
+    assert_eq!(on.particles.len(), 1815);
+    assert_eq!(none, 0);
+    if grainflow_core::sim::lanes_isa() {
+        // the blocks above the floor's reach and below the lid's
+        assert!(blocks >= 2, "lane blocks {blocks}");
+    } else {
+        eprintln!("no AVX-512 on this CPU: both runs used the scalar gather");
+    }
+    assert!(on.nlist.builds > 1, "builds {}", on.nlist.builds);
+    assert_eq!(on.particles.pos, off.particles.pos);
+    assert_eq!(on.particles.vel, off.particles.vel);
+    assert_eq!(on.particles.omega, off.particles.omega);
+    assert_eq!(on.particles.force, off.particles.force);
+    assert_eq!(on.particles.torque, off.particles.torque);
+    assert_eq!(on.nlist.hist, off.nlist.hist);
+    assert_eq!(on.observables(), off.observables());
+    // a NaN spin in the middle of a lane block: the same error both ways
+    let fail = |lanes: bool| {
+        let mut e = build(lanes);
+        e.run_steps(10).unwrap();
+        e.particles.omega[700] = [f64::NAN, 0.0, 0.0];
+        e.run_steps(5).unwrap_err().to_string()
+    };
+    let (a, b) = (fail(true), fail(false));
+    assert!(a.contains("non-finite"), "{a}");
+    assert_eq!(a, b);
+}
