@@ -99,6 +99,16 @@ pub struct NeighborList {
     pub ref_pos: Vec<V3>,
     /// Number of builds so far.
     pub builds: u64,
+    /// Per step of eight list entries (entries `8 s..8 s + 8`): the row of its first
+    /// entry. With [`NeighborList::row_delta`], the lane pass scans the list eight
+    /// entries at a time across rows. Not stored in checkpoints (see
+    /// [`NeighborList::sync_derived`]).
+    #[serde(skip)]
+    pub step_row: Vec<u32>,
+    /// Per list entry: its row minus its step's [`NeighborList::step_row`], or 255 where
+    /// that is 255 or more (many empty rows between). Not stored in checkpoints.
+    #[serde(skip)]
+    pub row_delta: Vec<u8>,
     /// Mean over the rows with pairs of the distance in slots from the row to its
     /// farthest partner (`max j - i`), at the last build: how far the pair pass reaches
     /// ahead in the particle arrays. Not stored in checkpoints (see
@@ -314,8 +324,17 @@ impl NeighborList {
     pub fn sync_derived(&mut self) {
         let n = self.row_start.len().saturating_sub(1);
         let (mut sum, mut rows) = (0u64, 0u64);
+        let total = self.j.len();
+        let mut step_row = vec![0u32; total.div_ceil(8)];
+        let mut row_delta = vec![0u8; total];
         for i in 0..n {
             let (s, e) = (self.row_start[i] as usize, self.row_start[i + 1] as usize);
+            for k in s..e {
+                if k % 8 == 0 {
+                    step_row[k / 8] = i as u32;
+                }
+                row_delta[k] = (i - step_row[k / 8] as usize).min(255) as u8;
+            }
             if let Some(&jmax) = self.j[s..e].iter().max() {
                 sum += (jmax as u64).saturating_sub(i as u64);
                 rows += 1;
@@ -326,6 +345,8 @@ impl NeighborList {
         } else {
             0.0
         };
+        self.step_row = step_row;
+        self.row_delta = row_delta;
     }
 
     /// Whether the pair pass should prefetch each pair's partner and reverse slot a
@@ -367,6 +388,7 @@ impl NeighborList {
         advise_huge(&self.rev_pair);
         advise_huge(&self.touched);
         advise_huge(&self.shift);
+        advise_huge(&self.row_delta);
         advise_huge(&self.roll_hist);
         advise_huge(&self.couples);
         advise_huge(&self.ref_pos);

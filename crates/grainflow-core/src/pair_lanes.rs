@@ -6,9 +6,11 @@
 //! The scalar pass ([`crate::sim`]'s `pair_chunk`) evaluates one contact at a time, and
 //! each contact is a chain of long-latency operations (`sqrt(r²)`, `1/r`, the history
 //! rotation's division and square root, the spring's square root, the Coulomb cap) that
-//! the out-of-order window overlaps only with the next contact or two. Here the rows of a
-//! chunk are scanned eight list entries at a time; the touching pairs are compressed into
-//! a queue, and the contact law runs on eight queued contacts at once, so eight chains
+//! the out-of-order window overlaps only with the next contact or two. Here a chunk's part
+//! of the list is scanned eight entries at a time across rows (each lane's row from its
+//! step's first row and a per-entry delta, `NeighborList::step_row` and `row_delta`; the
+//! rows' positions from a window of particles); the touching pairs are compressed into a
+//! queue, and the contact law runs on eight queued contacts at once, so eight chains
 //! advance together.
 //!
 //! The lanes do the scalar code's operations in its order, without fused multiply-adds
@@ -207,131 +209,146 @@ unsafe fn lanes_rows<const LIN: bool>(
     let three = _mm256_set1_epi32(3);
     let no_shift = _mm256_set1_epi32(NeighborList::NO_SHIFT as i32);
     let zero = _mm512_setzero_pd();
-    let mut i = first;
-    while i < last {
-        let s = c.row_start[i] as usize;
-        let mut e = c.row_start[i + 1] as usize;
-        if s == e {
-            i += 1;
-            continue;
+    let end = c.row_start[last] as usize;
+    assert!(c.step_row.len() == c.jv.len().div_ceil(8) && c.row_delta.len() == c.jv.len());
+    let four = _mm256_set1_epi32(4);
+    let vp = c.pos.as_ptr() as *const f64;
+    // the list eight entries at a time, across rows: steps on the grid of eight entries
+    // (the chunk's first and last steps masked to its entries)
+    let mut k0 = base & !7;
+    while k0 < end {
+        let lo = base.saturating_sub(k0);
+        let hi = (end - k0).min(8);
+        let m = (((1u32 << hi) - 1) & !((1u32 << lo) - 1)) as __mmask8;
+        // each lane's row: the step's first row plus the entry's delta
+        let i0 = *c.step_row.get_unchecked(k0 / 8) as usize;
+        let dv = _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(
+            m as __mmask16,
+            c.row_delta.as_ptr().add(k0) as *const i8,
+        ));
+        let mut iv = _mm256_add_epi32(_mm256_set1_epi32(i0 as i32), dv);
+        if _mm256_mask_cmpeq_epi32_mask(m, dv, _mm256_set1_epi32(255)) != 0 {
+            // many empty rows within the step: each lane's row by a search (rare)
+            let mut rows = [0i32; 8];
+            for (l, r) in rows.iter_mut().enumerate() {
+                if m >> l & 1 != 0 {
+                    let k = (k0 + l) as u32;
+                    *r = (c.row_start[..c.n + 1].partition_point(|&x| x <= k) - 1) as i32;
+                }
+            }
+            iv = _mm256_loadu_si256(rows.as_ptr() as *const __m256i);
         }
-        let xi = c.pos[i];
-        let (mut xx, mut xy, mut xz) = (
-            _mm512_set1_pd(xi[0]),
-            _mm512_set1_pd(xi[1]),
-            _mm512_set1_pd(xi[2]),
+        // the rows' position and radius: from a window of particles i0.. by a permute
+        // for lanes fewer than five rows on, else (and at the bed's end) gathered
+        let dvr = _mm256_sub_epi32(iv, _mm256_set1_epi32(i0 as i32));
+        let (mut xx, mut xy, mut xz, mut ri);
+        let far = if i0 + 8 <= c.n {
+            let ix = _mm512_cvtepu32_epi64(_mm256_mullo_epi32(dvr, three));
+            let one64 = _mm512_set1_epi64(1);
+            let iy = _mm512_add_epi64(ix, one64);
+            let iz = _mm512_add_epi64(iy, one64);
+            let a = _mm512_loadu_pd(vp.add(3 * i0));
+            let b = _mm512_loadu_pd(vp.add(3 * i0 + 8));
+            xx = _mm512_permutex2var_pd(a, ix, b);
+            xy = _mm512_permutex2var_pd(a, iy, b);
+            xz = _mm512_permutex2var_pd(a, iz, b);
+            ri = _mm512_permutexvar_pd(_mm512_cvtepu32_epi64(dvr), _mm512_loadu_pd(radp.add(i0)));
+            m & _mm256_cmpgt_epu32_mask(dvr, four)
+        } else {
+            (xx, xy, xz, ri) = (zero, zero, zero, zero);
+            m
+        };
+        if far != 0 {
+            let i3 = _mm256_mullo_epi32(iv, three);
+            xx = _mm512_mask_i32gather_pd::<8>(xx, far, i3, posp);
+            xy = _mm512_mask_i32gather_pd::<8>(xy, far, i3, posp.add(1));
+            xz = _mm512_mask_i32gather_pd::<8>(xz, far, i3, posp.add(2));
+            ri = _mm512_mask_i32gather_pd::<8>(ri, far, iv, radp);
+        }
+        // the history of these eight entries, which the kernel reads once the queue
+        // is full (a prefetch never faults; past the chunk's ends it reads nothing)
+        let hp =
+            (out.hist.as_ptr() as *const i8).wrapping_add(k0.wrapping_sub(base).wrapping_mul(24));
+        _mm_prefetch::<_MM_HINT_T0>(hp);
+        _mm_prefetch::<_MM_HINT_T0>(hp.wrapping_add(64));
+        _mm_prefetch::<_MM_HINT_T0>(hp.wrapping_add(128));
+        let jj = _mm256_maskz_loadu_epi32(m, c.jv.as_ptr().add(k0) as *const i32);
+        let j3 = _mm256_mullo_epi32(jj, three);
+        let gx = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp);
+        let gy = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp.add(1));
+        let gz = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp.add(2));
+        let rj = _mm512_mask_i32gather_pd::<8>(zero, m, jj, radp);
+        let mut dx = _mm512_sub_pd(xx, gx);
+        let mut dy = _mm512_sub_pd(xy, gy);
+        let mut dz = _mm512_sub_pd(xz, gz);
+        let sh = _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(
+            m as __mmask16,
+            c.shift.as_ptr().add(k0) as *const i8,
+        ));
+        let ms = _mm256_mask_cmpneq_epi32_mask(m, sh, no_shift);
+        if ms != 0 {
+            let s3 = _mm256_mullo_epi32(sh, three);
+            let sx = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp);
+            let sy = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp.add(1));
+            let sz = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp.add(2));
+            dx = _mm512_mask_sub_pd(dx, ms, dx, sx);
+            dy = _mm512_mask_sub_pd(dy, ms, dy, sy);
+            dz = _mm512_mask_sub_pd(dz, ms, dz, sz);
+        }
+        let r2 = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+            _mm512_mul_pd(dz, dz),
         );
-        let mut ri = _mm512_set1_pd(c.radius[i]);
-        let mut iv = _mm256_set1_epi32(i as i32);
-        let mut next = i + 1;
-        // two short rows share one step of eight: the lanes of the second row take its
-        // particle's position, radius and slot
-        if e - s < 8 && next < last {
-            let e2 = c.row_start[next + 1] as usize;
-            if e2 > e && e2 - s <= 8 {
-                let m2 = (((1u32 << (e2 - s)) - 1) & !((1u32 << (e - s)) - 1)) as __mmask8;
-                let x2 = c.pos[next];
-                xx = _mm512_mask_blend_pd(m2, xx, _mm512_set1_pd(x2[0]));
-                xy = _mm512_mask_blend_pd(m2, xy, _mm512_set1_pd(x2[1]));
-                xz = _mm512_mask_blend_pd(m2, xz, _mm512_set1_pd(x2[2]));
-                ri = _mm512_mask_blend_pd(m2, ri, _mm512_set1_pd(c.radius[next]));
-                iv = _mm256_mask_blend_epi32(m2, iv, _mm256_set1_epi32(next as i32));
-                e = e2;
-                next += 1;
+        let rs = _mm512_add_pd(ri, rj);
+        // the scalar test is `r2 >= rs * rs` for apart, so NaN counts as touching
+        let t = _mm512_mask_cmp_pd_mask::<_CMP_NGE_UQ>(m, r2, _mm512_mul_pd(rs, rs));
+        let tp = (touched.as_mut_ptr() as *mut i8).wrapping_add(k0.wrapping_sub(base));
+        let was = _mm_mask_test_epi8_mask(
+            m as __mmask16,
+            _mm_maskz_loadu_epi8(m as __mmask16, tp),
+            _mm_set1_epi8(-1),
+        ) as __mmask8;
+        let ended = was & !t;
+        if ended != 0 {
+            // contacts that ended since the last step: clear what they left
+            let mut b = ended;
+            while b != 0 {
+                let l = b.trailing_zeros() as usize;
+                b &= b - 1;
+                let k = k0 + l;
+                touched[k - base] = false;
+                out.hist[k - base] = [0.0; 3];
+                *c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
             }
         }
-        let mut k0 = s;
-        while k0 < e {
-            let m: __mmask8 = if e - k0 >= 8 {
-                0xff
-            } else {
-                (1u8 << (e - k0)) - 1
-            };
-            // the history of these eight entries, which the kernel reads once the queue
-            // is full (a prefetch never faults; past the chunk's end it reads nothing)
-            let hp = (out.hist.as_ptr() as *const i8).wrapping_add((k0 - base) * 24);
-            _mm_prefetch::<_MM_HINT_T0>(hp);
-            _mm_prefetch::<_MM_HINT_T0>(hp.wrapping_add(64));
-            _mm_prefetch::<_MM_HINT_T0>(hp.wrapping_add(128));
-            let jj = _mm256_maskz_loadu_epi32(m, c.jv.as_ptr().add(k0) as *const i32);
-            let j3 = _mm256_mullo_epi32(jj, three);
-            let gx = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp);
-            let gy = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp.add(1));
-            let gz = _mm512_mask_i32gather_pd::<8>(zero, m, j3, posp.add(2));
-            let rj = _mm512_mask_i32gather_pd::<8>(zero, m, jj, radp);
-            let mut dx = _mm512_sub_pd(xx, gx);
-            let mut dy = _mm512_sub_pd(xy, gy);
-            let mut dz = _mm512_sub_pd(xz, gz);
-            let sh = _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(
-                m as __mmask16,
-                c.shift.as_ptr().add(k0) as *const i8,
-            ));
-            let ms = _mm256_mask_cmpneq_epi32_mask(m, sh, no_shift);
-            if ms != 0 {
-                let s3 = _mm256_mullo_epi32(sh, three);
-                let sx = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp);
-                let sy = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp.add(1));
-                let sz = _mm512_mask_i32gather_pd::<8>(zero, ms, s3, shp.add(2));
-                dx = _mm512_mask_sub_pd(dx, ms, dx, sx);
-                dy = _mm512_mask_sub_pd(dy, ms, dy, sy);
-                dz = _mm512_mask_sub_pd(dz, ms, dz, sz);
-            }
-            let r2 = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                _mm512_mul_pd(dz, dz),
+        let formed = t & !was;
+        if formed != 0 {
+            _mm_mask_storeu_epi8(tp, formed as __mmask16, _mm_set1_epi8(1));
+        }
+        if t != 0 {
+            let n = q.len;
+            let kv = _mm256_add_epi32(_mm256_set1_epi32(k0 as i32), lane);
+            _mm256_storeu_si256(
+                q.k.as_mut_ptr().add(n) as *mut __m256i,
+                _mm256_maskz_compress_epi32(t, kv),
             );
-            let rs = _mm512_add_pd(ri, rj);
-            // the scalar test is `r2 >= rs * rs` for apart, so NaN counts as touching
-            let t = _mm512_mask_cmp_pd_mask::<_CMP_NGE_UQ>(m, r2, _mm512_mul_pd(rs, rs));
-            let tp = touched.as_mut_ptr().add(k0 - base) as *mut i8;
-            let was = _mm_mask_test_epi8_mask(
-                m as __mmask16,
-                _mm_maskz_loadu_epi8(m as __mmask16, tp),
-                _mm_set1_epi8(-1),
-            ) as __mmask8;
-            let ended = was & !t;
-            if ended != 0 {
-                // contacts that ended since the last step: clear what they left
-                let mut b = ended;
-                while b != 0 {
-                    let l = b.trailing_zeros() as usize;
-                    b &= b - 1;
-                    let k = k0 + l;
-                    touched[k - base] = false;
-                    out.hist[k - base] = [0.0; 3];
-                    *c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
-                }
+            _mm256_storeu_si256(
+                q.i.as_mut_ptr().add(n) as *mut __m256i,
+                _mm256_maskz_compress_epi32(t, iv),
+            );
+            _mm256_storeu_si256(
+                q.j.as_mut_ptr().add(n) as *mut __m256i,
+                _mm256_maskz_compress_epi32(t, jj),
+            );
+            _mm512_storeu_pd(q.dx.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dx));
+            _mm512_storeu_pd(q.dy.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dy));
+            _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
+            q.len = n + t.count_ones() as usize;
+            if q.len >= FLUSH {
+                flush::<LIN>(c, q, false, &mut out);
             }
-            let formed = t & !was;
-            if formed != 0 {
-                _mm_mask_storeu_epi8(tp, formed as __mmask16, _mm_set1_epi8(1));
-            }
-            if t != 0 {
-                let n = q.len;
-                let kv = _mm256_add_epi32(_mm256_set1_epi32(k0 as i32), lane);
-                _mm256_storeu_si256(
-                    q.k.as_mut_ptr().add(n) as *mut __m256i,
-                    _mm256_maskz_compress_epi32(t, kv),
-                );
-                _mm256_storeu_si256(
-                    q.i.as_mut_ptr().add(n) as *mut __m256i,
-                    _mm256_maskz_compress_epi32(t, iv),
-                );
-                _mm256_storeu_si256(
-                    q.j.as_mut_ptr().add(n) as *mut __m256i,
-                    _mm256_maskz_compress_epi32(t, jj),
-                );
-                _mm512_storeu_pd(q.dx.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dx));
-                _mm512_storeu_pd(q.dy.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dy));
-                _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
-                q.len = n + t.count_ones() as usize;
-                if q.len >= FLUSH {
-                    flush::<LIN>(c, q, false, &mut out);
-                }
-            }
-            k0 += 8;
         }
-        i = next;
+        k0 += 8;
     }
     flush::<LIN>(c, q, true, &mut out);
 }

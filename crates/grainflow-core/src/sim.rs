@@ -1001,6 +1001,8 @@ impl Engine {
                 inv_mass: &p.inv_mass,
                 row_start,
                 jv,
+                step_row: &nl.step_row,
+                row_delta: &nl.row_delta,
                 shift,
                 shifts,
                 reach: nl.reach,
@@ -1391,6 +1393,10 @@ pub(crate) struct PairCtx<'a> {
     pub(crate) material: &'a [u32],
     pub(crate) row_start: &'a [u32],
     pub(crate) jv: &'a [u32],
+    /// [`NeighborList::step_row`].
+    pub(crate) step_row: &'a [u32],
+    /// [`NeighborList::row_delta`].
+    pub(crate) row_delta: &'a [u8],
     pub(crate) shift: &'a [u8],
     pub(crate) shifts: &'a [V3],
     pub(crate) mass: &'a [f64],
@@ -1533,6 +1539,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         pairs_ptr,
         frac_b,
         frac_scale,
+        ..
     } = *ctx;
     // SAFETY (all writes through `pairs_ptr` below): `rev_pos` is a bijection from list
     // pairs onto reverse slots, and each list pair belongs to exactly one chunk, so no two

@@ -630,3 +630,69 @@ fn gather_lanes_match_the_scalar_gather_bit_for_bit() {
     assert!(a.contains("non-finite"), "{a}");
     assert_eq!(a, b);
 }
+
+/// The lane pass scans the list eight entries at a time across rows, each lane's row
+/// from its step's first row and a per-entry delta (`NeighborList::step_row`,
+/// `row_delta`); where a step spans 255 rows or more (many particles without partners
+/// in between) the rows come from a search. Two stirred clusters with 300 isolated
+/// spheres between them, with the lanes on and off: the same bits, and the step across
+/// the gap takes the search.
+#[test]
+fn lane_scan_across_empty_rows_matches_the_scalar_pass() {
+    let run = |lanes: bool| {
+        let mut c = config(NormalKind::Linear, [false; 3], [0.04, 0.04, 0.04]);
+        c.skin = Some(2e-4);
+        let mut e = Engine::new(c).unwrap();
+        e.lanes = lanes;
+        let a = 1.0e-3;
+        let cluster = |z0: f64, seed: u64| {
+            lattice((6, 2, a, z0), seed, |s, _| {
+                let r = a * (0.5005 - 0.001 * lcg(s));
+                (
+                    r,
+                    [
+                        0.05 * (lcg(s) - 0.5),
+                        0.05 * (lcg(s) - 0.5),
+                        0.05 * (lcg(s) - 0.5),
+                    ],
+                    false,
+                )
+            })
+        };
+        e.add_particles(cluster(0.0, 3)).unwrap();
+        let mut iso = NewParticles::default();
+        for k in 0..300 {
+            let (x, y, z) = (k % 10, (k / 10) % 10, k / 100);
+            iso.position.push([
+                2e-3 + 3e-3 * x as f64,
+                2e-3 + 3e-3 * y as f64,
+                6e-3 + 3e-3 * z as f64,
+            ]);
+            iso.radius.push(3e-4);
+            iso.velocity.push([0.0; 3]);
+            iso.angular_velocity.push([0.0; 3]);
+            iso.material.push(0);
+            iso.frozen.push(false);
+        }
+        e.add_particles(iso).unwrap();
+        e.add_particles(cluster(0.03, 4)).unwrap();
+        e.prepare().unwrap();
+        let searched = e.nlist.row_delta.contains(&255);
+        let mut most = 0;
+        for _ in 0..8 {
+            e.run_steps(50).unwrap();
+            most = most.max(e.observables().contact_count);
+        }
+        (e, searched, most)
+    };
+    let ((on, searched, contacts), (off, _, _)) = (run(true), run(false));
+    assert!(searched, "no step spans 255 rows");
+    if grainflow_core::sim::lanes_isa() {
+        assert!(on.lanes_apply());
+    }
+    assert!(contacts > 100, "contacts {contacts}");
+    assert_eq!(on.particles.pos, off.particles.pos);
+    assert_eq!(on.particles.vel, off.particles.vel);
+    assert_eq!(on.particles.omega, off.particles.omega);
+    assert_eq!(on.nlist.hist, off.nlist.hist);
+}
