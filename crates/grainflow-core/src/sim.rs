@@ -508,6 +508,8 @@ impl Engine {
             ("nlist.hist", b(&nl.hist)),
             ("nlist.hist_s", b(&nl.hist_s)),
             ("nlist.shift", b(&nl.shift)),
+            ("nlist.step_row", b(&nl.step_row)),
+            ("nlist.row_delta", b(&nl.row_delta)),
             ("nlist.rev_start", b(&nl.rev_start)),
             ("nlist.rev_pair", b(&nl.rev_pair)),
             ("nlist.rev_pos", b(&nl.rev_pos)),
