@@ -164,8 +164,9 @@ class Engine:
     def lanes_apply(self) -> bool:
         """Whether the pair pass takes the lane pass: the law is Hertz (either damping
         term) + Mindlin, or linear + linear history; one material, no reach, no rolling
-        or fractional state; and the CPU has AVX-512 (F, VL, BW, DQ). Beds of every
-        size take it (at 1e6 it beats the scalar pass with its prefetch)."""
+        or fractional state; the CPU has AVX-512 (F, VL, BW, DQ); and the bed's list
+        window fits the cache (on larger beds the scalar pass with its prefetch is
+        faster)."""
     @property
     def wall_cull(self) -> bool:
         """Whether the gather skips, per chunk of 512 particles, the walls that none of

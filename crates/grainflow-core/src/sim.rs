@@ -907,9 +907,9 @@ impl Engine {
     /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
     /// implements: Hertz (either damping term) with Mindlin, or the linear spring-dashpot
     /// with the linear history spring; one material, no reach, no rolling, twisting or
-    /// fractional state; and the prefetch of the scalar pass is not forced on
-    /// ([`Engine::prefetch`]). The set-up evaluation, which does not advance the history,
-    /// always takes the scalar pass.
+    /// fractional state; and the pass does not prefetch (the bed's
+    /// list window fits the cache, [`NeighborList::prefetch_pays`]). The set-up
+    /// evaluation, which does not advance the history, always takes the scalar pass.
     pub fn lanes_apply(&self) -> bool {
         if !self.lanes || self.baseline_only || !lanes_isa() || self.table.is_empty() {
             return false;
@@ -924,11 +924,9 @@ impl Engine {
             && !nl.with_frac
             && !nl.with_scalar
             && lanes_fit(self.particles.len(), nl.j.len())
-            // not where the prefetch is forced on (for comparisons); on beds beyond the
-            // cache, where the scalar pass would prefetch, the lanes are faster since
-            // the scan runs across rows (1e6 scaling bed: 51.3 against 55.6 ns per
-            // particle-step for the pair pass, min; medians 55.0 against 57.1)
-            && self.prefetch != Some(true)
+            // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
+            // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass)
+            && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays())
     }
 
     /// Evaluate every force and torque at the current state.
