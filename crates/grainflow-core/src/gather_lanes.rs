@@ -1,9 +1,10 @@
 //! The gather pass in AVX-512 lanes for the common block: every wall out of reach (see
 //! `sim::walls_out_of_reach`), no rolling or twisting couples, and the closing kick of a
-//! step. Per particle the pair sums stay scalar (a particle has a varying number of
-//! slots); the rest (torque from `n x F_t`, gravity, background damping, the closing half
-//! kick, the next step's opening kick and drift, the displacement since the list build)
-//! runs on eight particles at once.
+//! step. Each particle's pair sums take a fixed number of masked vector steps (a
+//! particle has a varying number of slots, see [`sums`]); the rest (torque from
+//! `n x F_t`, gravity, background damping, the closing half kick, the next step's
+//! opening kick and drift, the displacement since the list build) runs on eight
+//! particles at once.
 //!
 //! The particle arrays are arrays of `[f64; 3]`, so eight particles are 24 consecutive
 //! numbers: three vectors, worked on as they lie (component-wise operations need no
@@ -13,7 +14,7 @@
 //! The one test done differently is the check for non-finite state: each number is
 //! tested instead of a sum of nine (the same slots, except a sum that overflows).
 
-use crate::neighbor::PairData;
+use crate::neighbor::{PairData, GATHER_AHEAD};
 use crate::vec3::*;
 use std::arch::x86_64::*;
 
@@ -42,8 +43,8 @@ pub(crate) struct Tail<'a> {
     pub(crate) half: f64,
     pub(crate) open: bool,
     pub(crate) dt_full: f64,
+    /// Prefetch each group's streams [`GATHER_AHEAD`] particles ahead.
     pub(crate) stream_prefetch: bool,
-    pub(crate) ahead: usize,
 }
 
 /// Spread eight per-particle numbers to the 24 components of eight `[f64; 3]`.
@@ -276,7 +277,7 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
     let mut k0 = 0;
     while k0 < done {
         if t.stream_prefetch {
-            prefetch_group(&t, (k0 + t.ahead).min(len - 1));
+            prefetch_group(&t, (k0 + GATHER_AHEAD).min(len - 1));
         }
         let g = (k0 / 8) & 1;
         if k0 + 8 < done {

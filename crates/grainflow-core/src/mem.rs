@@ -11,14 +11,13 @@
 pub fn advise_huge<T>(v: &[T]) {
     #[cfg(target_os = "linux")]
     {
-        const HUGE: usize = 2 << 20;
         let bytes = std::mem::size_of_val(v);
-        if bytes < HUGE || !HUGE_PAGES.load(std::sync::atomic::Ordering::Relaxed) {
+        if bytes < PAGE || !HUGE_PAGES.load(std::sync::atomic::Ordering::Relaxed) {
             return;
         }
         let start = v.as_ptr() as usize;
-        let lo = start.div_ceil(HUGE) * HUGE;
-        let hi = (start + bytes) / HUGE * HUGE;
+        let lo = start.div_ceil(PAGE) * PAGE;
+        let hi = (start + bytes) / PAGE * PAGE;
         if hi <= lo {
             return;
         }
@@ -44,7 +43,9 @@ pub static HUGE_PAGES: std::sync::atomic::AtomicBool = std::sync::atomic::Atomic
 /// choice depends on the size alone, so `dealloc` and `realloc` see the same layout.
 pub struct HugeAlloc;
 
+/// Allocations from this size on go to whole huge pages.
 const LARGE: usize = 1 << 20;
+/// A transparent huge page on x86-64 Linux (2 MiB).
 const PAGE: usize = 2 << 20;
 
 impl HugeAlloc {

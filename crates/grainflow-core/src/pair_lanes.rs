@@ -110,6 +110,91 @@ fn contact_scalar<const LIN: bool>(
     (pd, true)
 }
 
+/// The rows' state for the lanes of a scan step or a kernel batch. Their rows are `i0`
+/// and the few after it (the list and the queue are in row order), so a lane fewer than
+/// five rows after `i0` reads its row's state from the window of particles `i0..i0 + 8`
+/// by a permute; the other lanes (`far`), and every lane at the bed's last rows, are
+/// gathered.
+struct RowWindow {
+    i0: usize,
+    /// The lanes' rows, and three times them (gather offsets of `[f64; 3]` arrays).
+    iv: __m256i,
+    i3: __m256i,
+    /// Window offsets: the row (`d1`) and its x, y, z in a `[f64; 3]` window.
+    d1: __m512i,
+    ix: __m512i,
+    iy: __m512i,
+    iz: __m512i,
+    /// Whether the window lies within the bed.
+    inside: bool,
+    far: __mmask8,
+}
+
+impl RowWindow {
+    /// The window of rows `iv` (lanes in `m`) from `i0`, in a bed of `n` particles.
+    #[inline(always)]
+    unsafe fn new(i0: usize, iv: __m256i, m: __mmask8, n: usize) -> RowWindow {
+        let three = _mm256_set1_epi32(3);
+        let dv = _mm256_sub_epi32(iv, _mm256_set1_epi32(i0 as i32));
+        let ix = _mm512_cvtepu32_epi64(_mm256_mullo_epi32(dv, three));
+        let one64 = _mm512_set1_epi64(1);
+        let iy = _mm512_add_epi64(ix, one64);
+        let inside = i0 + 8 <= n;
+        RowWindow {
+            i0,
+            iv,
+            i3: _mm256_mullo_epi32(iv, three),
+            d1: _mm512_cvtepu32_epi64(dv),
+            ix,
+            iy,
+            iz: _mm512_add_epi64(iy, one64),
+            inside,
+            far: if inside {
+                m & _mm256_cmpgt_epu32_mask(dv, _mm256_set1_epi32(4))
+            } else {
+                m
+            },
+        }
+    }
+
+    /// The lanes' rows of an array of `[f64; 3]` (as `f64`), as x, y, z.
+    #[inline(always)]
+    unsafe fn vec3(&self, p: *const f64) -> (__m512d, __m512d, __m512d) {
+        let zero = _mm512_setzero_pd();
+        let (mut x, mut y, mut z) = if self.inside {
+            let a = _mm512_loadu_pd(p.add(3 * self.i0));
+            let b = _mm512_loadu_pd(p.add(3 * self.i0 + 8));
+            (
+                _mm512_permutex2var_pd(a, self.ix, b),
+                _mm512_permutex2var_pd(a, self.iy, b),
+                _mm512_permutex2var_pd(a, self.iz, b),
+            )
+        } else {
+            (zero, zero, zero)
+        };
+        if self.far != 0 {
+            x = _mm512_mask_i32gather_pd::<8>(x, self.far, self.i3, p);
+            y = _mm512_mask_i32gather_pd::<8>(y, self.far, self.i3, p.add(1));
+            z = _mm512_mask_i32gather_pd::<8>(z, self.far, self.i3, p.add(2));
+        }
+        (x, y, z)
+    }
+
+    /// The lanes' rows of an array of `f64`.
+    #[inline(always)]
+    unsafe fn scalar(&self, p: *const f64) -> __m512d {
+        let mut v = if self.inside {
+            _mm512_permutexvar_pd(self.d1, _mm512_loadu_pd(p.add(self.i0)))
+        } else {
+            _mm512_setzero_pd()
+        };
+        if self.far != 0 {
+            v = _mm512_mask_i32gather_pd::<8>(v, self.far, self.iv, p);
+        }
+        v
+    }
+}
+
 /// What the retire step writes: the chunk's history slice (index `k - base`) and row
 /// sums (index `i - first`), and the running sums of the current row (lanes x, y, z;
 /// the fourth stays +0).
@@ -211,8 +296,6 @@ unsafe fn lanes_rows<const LIN: bool>(
     let zero = _mm512_setzero_pd();
     let end = c.row_start[last] as usize;
     assert!(c.step_row.len() == c.jv.len().div_ceil(8) && c.row_delta.len() == c.jv.len());
-    let four = _mm256_set1_epi32(4);
-    let vp = c.pos.as_ptr() as *const f64;
     // the list eight entries at a time, across rows: steps on the grid of eight entries
     // (the chunk's first and last steps masked to its entries)
     let mut k0 = base & !7;
@@ -238,33 +321,10 @@ unsafe fn lanes_rows<const LIN: bool>(
             }
             iv = _mm256_loadu_si256(rows.as_ptr() as *const __m256i);
         }
-        // the rows' position and radius: from a window of particles i0.. by a permute
-        // for lanes fewer than five rows on, else (and at the bed's end) gathered
-        let dvr = _mm256_sub_epi32(iv, _mm256_set1_epi32(i0 as i32));
-        let (mut xx, mut xy, mut xz, mut ri);
-        let far = if i0 + 8 <= c.n {
-            let ix = _mm512_cvtepu32_epi64(_mm256_mullo_epi32(dvr, three));
-            let one64 = _mm512_set1_epi64(1);
-            let iy = _mm512_add_epi64(ix, one64);
-            let iz = _mm512_add_epi64(iy, one64);
-            let a = _mm512_loadu_pd(vp.add(3 * i0));
-            let b = _mm512_loadu_pd(vp.add(3 * i0 + 8));
-            xx = _mm512_permutex2var_pd(a, ix, b);
-            xy = _mm512_permutex2var_pd(a, iy, b);
-            xz = _mm512_permutex2var_pd(a, iz, b);
-            ri = _mm512_permutexvar_pd(_mm512_cvtepu32_epi64(dvr), _mm512_loadu_pd(radp.add(i0)));
-            m & _mm256_cmpgt_epu32_mask(dvr, four)
-        } else {
-            (xx, xy, xz, ri) = (zero, zero, zero, zero);
-            m
-        };
-        if far != 0 {
-            let i3 = _mm256_mullo_epi32(iv, three);
-            xx = _mm512_mask_i32gather_pd::<8>(xx, far, i3, posp);
-            xy = _mm512_mask_i32gather_pd::<8>(xy, far, i3, posp.add(1));
-            xz = _mm512_mask_i32gather_pd::<8>(xz, far, i3, posp.add(2));
-            ri = _mm512_mask_i32gather_pd::<8>(ri, far, iv, radp);
-        }
+        // the rows' position and radius (see `RowWindow`)
+        let win = RowWindow::new(i0, iv, m, c.n);
+        let (xx, xy, xz) = win.vec3(posp);
+        let ri = win.scalar(radp);
         // the history of these eight entries, which the kernel reads once the queue
         // is full (a prefetch never faults; past the chunk's ends it reads nothing)
         let hp =
@@ -403,7 +463,7 @@ unsafe fn kernel<const LIN: bool>(
     let kv = _mm256_load_si256(q.k.as_ptr().add(o) as *const __m256i);
     let iv = _mm256_load_si256(q.i.as_ptr().add(o) as *const __m256i);
     let jv = _mm256_load_si256(q.j.as_ptr().add(o) as *const __m256i);
-    let (i3, j3) = (_mm256_mullo_epi32(iv, three), _mm256_mullo_epi32(jv, three));
+    let j3 = _mm256_mullo_epi32(jv, three);
     let q3 = _mm256_mullo_epi32(_mm256_sub_epi32(kv, _mm256_set1_epi32(base as i32)), three);
     let vp = c.vel.as_ptr() as *const f64;
     let wp = c.omega.as_ptr() as *const f64;
@@ -418,52 +478,12 @@ unsafe fn kernel<const LIN: bool>(
     let (vjx, vjy, vjz) = (g!(j3, vp), g!(j3, vp.add(1)), g!(j3, vp.add(2)));
     let (wjx, wjy, wjz) = (g!(j3, wp), g!(j3, wp.add(1)), g!(j3, wp.add(2)));
     // the row side: the queue is in list order, so the lanes' rows are i0 and the few
-    // rows after it; their state is read as one window of particles i0.. and picked
-    // per lane by a permute (lanes five or more rows on, and the bed's last rows, by a
-    // gather)
-    let i0 = q.i[o] as usize;
-    let (mut vix, mut viy, mut viz, mut wix, mut wiy, mut wiz, mut ri, mut imi);
-    let far = if i0 + 8 <= c.n {
-        let dv = _mm256_sub_epi32(iv, _mm256_set1_epi32(i0 as i32));
-        let d1 = _mm512_cvtepu32_epi64(dv);
-        let ix = _mm512_cvtepu32_epi64(_mm256_mullo_epi32(dv, three));
-        let one64 = _mm512_set1_epi64(1);
-        let iy = _mm512_add_epi64(ix, one64);
-        let iz = _mm512_add_epi64(iy, one64);
-        let win3 = |p: *const f64| {
-            let a = _mm512_loadu_pd(p.add(3 * i0));
-            let b = _mm512_loadu_pd(p.add(3 * i0 + 8));
-            (
-                _mm512_permutex2var_pd(a, ix, b),
-                _mm512_permutex2var_pd(a, iy, b),
-                _mm512_permutex2var_pd(a, iz, b),
-            )
-        };
-        (vix, viy, viz) = win3(vp);
-        (wix, wiy, wiz) = win3(wp);
-        ri = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(rp.add(i0)));
-        imi = _mm512_permutexvar_pd(d1, _mm512_loadu_pd(imp.add(i0)));
-        m & _mm256_cmpgt_epu32_mask(dv, _mm256_set1_epi32(4))
-    } else {
-        // the bed's last rows: every lane gathered
-        (vix, viy, viz, wix, wiy, wiz, ri, imi) = (zero, zero, zero, zero, zero, zero, zero, zero);
-        m
-    };
-    if far != 0 {
-        macro_rules! gf {
-            ($src:expr, $idx:expr, $p:expr) => {
-                $src = _mm512_mask_i32gather_pd::<8>($src, far, $idx, $p)
-            };
-        }
-        gf!(vix, i3, vp);
-        gf!(viy, i3, vp.add(1));
-        gf!(viz, i3, vp.add(2));
-        gf!(wix, i3, wp);
-        gf!(wiy, i3, wp.add(1));
-        gf!(wiz, i3, wp.add(2));
-        gf!(ri, iv, rp);
-        gf!(imi, iv, imp);
-    }
+    // rows after it (see `RowWindow`)
+    let win = RowWindow::new(q.i[o] as usize, iv, m, c.n);
+    let (vix, viy, viz) = win.vec3(vp);
+    let (wix, wiy, wiz) = win.vec3(wp);
+    let ri = win.scalar(rp);
+    let imi = win.scalar(imp);
     let rj = g!(jv, rp);
     // r² and R_i + R_j again, as the scan computed them (the same operations, so the
     // same bits), instead of two more queue arrays to store and load

@@ -1160,42 +1160,46 @@ impl Engine {
         );
     }
 
+    /// Per gather chunk, the walls the next evaluation skips as out of reach
+    /// ([`walls_out_of_reach`]), at the current state.
+    fn chunk_culls(&mut self) -> Vec<u64> {
+        self.chunk_boxes();
+        let (reach, half_skin) = (self.nlist.reach, 0.5 * self.nlist.skin);
+        self.chunk_box
+            .1
+            .iter()
+            .zip(&self.wall_contacts.chunks)
+            .map(|(b, recs)| walls_out_of_reach(&self.walls, *b, reach, half_skin, recs))
+            .collect()
+    }
+
     /// How many (gather chunk, wall) pairs the next evaluation skips as out of reach
     /// (see [`Engine::wall_cull`]), at the current state: a diagnostic.
     pub fn walls_skipped(&mut self) -> usize {
-        self.chunk_boxes();
-        let (reach, half_skin) = (self.nlist.reach, 0.5 * self.nlist.skin);
-        self.chunk_box
-            .1
+        self.chunk_culls()
             .iter()
-            .zip(&self.wall_contacts.chunks)
-            .map(|(b, recs)| {
-                walls_out_of_reach(&self.walls, *b, reach, half_skin, recs).count_ones() as usize
-            })
+            .map(|c| c.count_ones() as usize)
             .sum()
     }
 
-    /// How many gather blocks the next evaluation runs in lanes (`gather_lanes`): those
-    /// where every wall is out of reach (see [`Engine::walls_skipped`]), without rolling
-    /// or twisting couples, where [`Engine::lanes`] is on and the CPU has AVX-512 F, VL
-    /// and DQ ([`lanes_isa`]); at the current state, a diagnostic.
+    /// Whether the gather may run blocks in lanes (`gather_lanes`): [`Engine::lanes`] is
+    /// on, not [`Engine::baseline_only`], and the CPU has AVX-512 F, VL and DQ
+    /// ([`lanes_isa`]).
+    fn gather_lanes_on(&self) -> bool {
+        self.lanes && !self.baseline_only && lanes_isa()
+    }
+
+    /// How many gather blocks the next evaluation runs in lanes (see
+    /// [`tail_in_lanes`]), at the current state: a diagnostic.
     pub fn gather_lane_blocks(&mut self) -> usize {
-        if !self.lanes || self.baseline_only || !lanes_isa() || self.nlist.with_couples {
-            return 0;
-        }
-        self.chunk_boxes();
-        let (reach, half_skin) = (self.nlist.reach, 0.5 * self.nlist.skin);
-        let nw = self.walls.len();
-        self.chunk_box
-            .1
-            .iter()
-            .zip(&self.wall_contacts.chunks)
-            .filter(|(b, recs)| {
-                every_wall(
-                    nw,
-                    walls_out_of_reach(&self.walls, **b, reach, half_skin, recs),
-                )
-            })
+        let (on, couples, nw) = (
+            self.gather_lanes_on(),
+            self.nlist.with_couples,
+            self.walls.len(),
+        );
+        self.chunk_culls()
+            .into_iter()
+            .filter(|&cull| tail_in_lanes(on, couples, nw, cull))
             .count()
     }
 
@@ -1218,6 +1222,7 @@ impl Engine {
             .resize(n.div_ceil(CHUNK) * wstride, [0.0; 3]);
         self.wall_contacts.resize(n);
         self.chunk_boxes();
+        let lanes = self.gather_lanes_on();
         let nl = &self.nlist;
         let p = &mut self.particles;
         let refp = &nl.ref_pos;
@@ -1248,7 +1253,7 @@ impl Engine {
             frac_b: &self.frac_b,
             frac_scale: self.frac_scale,
             stream_prefetch: self.prefetch.unwrap_or_else(|| nl.stream_prefetch_pays()),
-            lanes: self.lanes && !self.baseline_only && lanes_isa(),
+            lanes,
             pairs: &nl.pairs,
             rev_start: &nl.rev_start,
             rev_pair: &nl.rev_pair,
@@ -1741,14 +1746,12 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     }
 }
 
-/// Whether `cull` (from [`walls_out_of_reach`]) holds every one of `nw` walls (true
-/// without walls).
-fn every_wall(nw: usize, cull: u64) -> bool {
-    match nw {
-        0..=63 => cull == (1u64 << nw) - 1,
-        64 => cull == u64::MAX,
-        _ => false,
-    }
+/// Whether a gather block runs in lanes (`gather_lanes`): the lanes are on
+/// ([`Engine::gather_lanes_on`]), there are no rolling or twisting couples, and `cull`
+/// (from [`walls_out_of_reach`], which sets only bits below the wall count) holds every
+/// one of the `nw` walls (true without walls).
+fn tail_in_lanes(lanes: bool, with_couples: bool, nw: usize, cull: u64) -> bool {
+    lanes && !with_couples && cull.count_ones() as usize == nw
 }
 
 /// The walls (bit w for wall w; none beyond 64 walls) that no particle of a gather chunk
@@ -1977,7 +1980,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
     // the block's common case in lanes: every wall out of reach, no couples
     #[cfg(target_arch = "x86_64")]
     if let Some((half, open)) = kick {
-        if lanes && !with_couples && every_wall(walls.len(), cull) {
+        if tail_in_lanes(lanes, with_couples, walls.len(), cull) {
             // SAFETY: `lanes` only where `lanes_isa` found AVX-512 F, VL and DQ; the
             // slices are the block's (`rev_start` one longer), within `pairs`.
             let (b, d2, done) = unsafe {
@@ -2002,7 +2005,6 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                     open,
                     dt_full,
                     stream_prefetch,
-                    ahead: GATHER_AHEAD,
                 })
             };
             if b != usize::MAX {
