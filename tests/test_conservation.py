@@ -155,6 +155,29 @@ def test_results_identical_for_1_and_2_threads():
     assert out[0][2] == out[1][2]
 
 
+def test_a_forced_list_build_carries_the_contacts_over():
+    """``rebuild_now`` (a list build at an arbitrary step, as the scaling bench's build
+    timing uses) re-sorts the particles and carries every contact's history over: the
+    settling bed 100 steps later is the bed without the extra build, up to the rounding
+    of sums taken in another order (positions to 1e-12 m, elastic energy to 1e-9)."""
+    out = []
+    for extra in (False, True):
+        sim = settling_bed(1)
+        sim.run_steps(150)
+        b0 = sim.engine.builds
+        t0 = sim.engine.timers()["rebuild"]
+        if extra:
+            sim.engine.rebuild_now()
+            assert sim.engine.builds == b0 + 1
+            assert sim.engine.timers()["rebuild"] > t0
+        sim.run_steps(100)
+        out.append((snapshot(sim), sim.observables()["elastic_energy"]))
+    (a, ea), (b, eb) = out
+    assert ea > 0
+    np.testing.assert_allclose(a["position"], b["position"], rtol=0, atol=1e-12)
+    assert abs(ea - eb) <= 1e-9 * ea
+
+
 def test_lane_pass_gives_the_scalar_bits():
     """The AVX-512 lane pass (Hertz + Mindlin with the restitution's relative damping,
     here) and the scalar pass give the same bits through a settling run with rebuilds;

@@ -197,6 +197,11 @@ class Engine:
     def n(self) -> int:
         """Number of particles."""
 
+    def rebuild_now(self) -> None:
+        """Rebuild the neighbour list now (spatial sort, candidate search, history
+        carried over), as a step does once a particle has moved more than half the
+        skin; the time goes to the ``rebuild`` timer."""
+
     @property
     def builds(self) -> int:
         """Neighbour-list builds so far."""

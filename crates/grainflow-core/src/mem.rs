@@ -37,10 +37,18 @@ pub fn advise_huge<T>(v: &[T]) {
 pub static HUGE_PAGES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
 
 /// A global allocator for programs built on the engine: allocations of 1 MiB or more are
-/// rounded up to whole 2 MiB pages, aligned to 2 MiB and advised onto huge pages before
-/// first use (so also arrays of 1 to 4 MiB, such as the particles' state of an 80k bed,
-/// get whole huge pages); everything else goes to the system allocator unchanged. The
-/// choice depends on the size alone, so `dealloc` and `realloc` see the same layout.
+/// rounded up to a size class of whole 2 MiB pages ([`size_class`]), aligned to 2 MiB and
+/// advised onto huge pages before first use (so also arrays of 1 to 4 MiB, such as the
+/// particles' state of an 80k bed, get whole huge pages); everything else goes to the
+/// system allocator unchanged. The choice depends on the size alone, so `dealloc` and
+/// `realloc` see the same layout.
+///
+/// Freed large blocks are kept for reuse by a later request of the same class
+/// ([`Reuse`]): a neighbour-list build allocates the new list and the permuted particle
+/// arrays (about 550 MB on a bed of 1e6 particles) and then frees the old ones, and
+/// memory fresh from the system has to be faulted in and zeroed page by page (on this
+/// project's virtual machine the first build after the set-up cost 1200 ns per particle
+/// at 1e6 particles, later ones 350 to 420 ns).
 pub struct HugeAlloc;
 
 /// Allocations from this size on go to whole huge pages.
@@ -48,29 +56,123 @@ const LARGE: usize = 1 << 20;
 /// A transparent huge page on x86-64 Linux (2 MiB).
 const PAGE: usize = 2 << 20;
 
+/// The block size of a large request of `size` bytes: whole pages, and above 32 pages a
+/// multiple of 1/16 of the power of two at or below the size (at most 1/16 more), so
+/// that arrays whose length changes a little from one list build to the next (the
+/// list's pairs) still fall into the same class and reuse the same block.
+fn size_class(size: usize) -> usize {
+    let pages = size.div_ceil(PAGE);
+    // the power of two at or below the page count, over 16
+    let grain = ((1usize << (usize::BITS - 1 - pages.leading_zeros())) / 16).max(1);
+    pages.div_ceil(grain) * grain * PAGE
+}
+
+/// Freed large blocks kept for reuse, newest last. The cache holds at most [`SLOTS`]
+/// blocks and never more bytes than the large blocks in use (so at most twice the
+/// process's large memory is reserved, as during a list build); the oldest blocks go
+/// back to the system first.
+struct Reuse {
+    /// (block size, address) of the kept blocks.
+    blocks: [(usize, usize); SLOTS],
+    len: usize,
+    /// Bytes in `blocks`.
+    kept: usize,
+    /// Bytes of large blocks handed out and not yet freed.
+    live: usize,
+}
+
+/// Blocks the reuse cache holds at most.
+const SLOTS: usize = 48;
+
+static REUSE: std::sync::Mutex<Reuse> = std::sync::Mutex::new(Reuse {
+    blocks: [(0, 0); SLOTS],
+    len: 0,
+    kept: 0,
+    live: 0,
+});
+
+impl Reuse {
+    fn lock() -> std::sync::MutexGuard<'static, Reuse> {
+        REUSE.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A kept block of `size` bytes (the newest), if any.
+    fn take(&mut self, size: usize) -> Option<*mut u8> {
+        let k = (0..self.len).rev().find(|&k| self.blocks[k].0 == size)?;
+        let (_, addr) = self.blocks[k];
+        self.blocks.copy_within(k + 1..self.len, k);
+        self.len -= 1;
+        self.kept -= size;
+        Some(addr as *mut u8)
+    }
+
+    /// Keep a freed block (the oldest kept ones make room), then give back the oldest
+    /// until the cache holds no more than is in use; returns the blocks to be freed.
+    fn keep(&mut self, size: usize, addr: usize, out: &mut [(usize, usize); SLOTS + 1]) -> usize {
+        let mut n = 0;
+        if size <= self.live {
+            if self.len == SLOTS {
+                out[n] = self.evict_oldest();
+                n += 1;
+            }
+            self.blocks[self.len] = (size, addr);
+            self.len += 1;
+            self.kept += size;
+        } else {
+            out[n] = (size, addr);
+            n += 1;
+        }
+        while self.kept > self.live {
+            out[n] = self.evict_oldest();
+            n += 1;
+        }
+        n
+    }
+
+    fn evict_oldest(&mut self) -> (usize, usize) {
+        let b = self.blocks[0];
+        self.blocks.copy_within(1..self.len, 0);
+        self.len -= 1;
+        self.kept -= b.0;
+        b
+    }
+}
+
 impl HugeAlloc {
     fn big(layout: std::alloc::Layout) -> Option<std::alloc::Layout> {
-        (layout.size() >= LARGE)
-            .then(|| {
-                std::alloc::Layout::from_size_align(
-                    layout.size().div_ceil(PAGE) * PAGE,
-                    layout.align().max(PAGE),
-                )
-                .ok()
-            })
+        (layout.size() >= LARGE && layout.align() <= PAGE)
+            .then(|| std::alloc::Layout::from_size_align(size_class(layout.size()), PAGE).ok())
             .flatten()
+    }
+
+    /// Bytes of freed large blocks kept for reuse, and of large blocks in use.
+    pub fn reuse_bytes() -> (usize, usize) {
+        let r = Reuse::lock();
+        (r.kept, r.live)
     }
 }
 
 // SAFETY: every call is passed to `System` with a valid layout; a large layout is
-// replaced by the same rounded and aligned layout in `alloc`, `alloc_zeroed` and
-// `dealloc` alike (it depends only on the requested size and alignment).
+// replaced by the same class-sized, page-aligned layout in `alloc`, `alloc_zeroed` and
+// `dealloc` alike (it depends only on the requested size; requests aligned to more than
+// a page go to the system as they are), and a kept block is only handed out again for a
+// request of the same class, so it is freed with the layout it was allocated with.
 unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
     unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
         match Self::big(layout) {
             Some(l) => {
+                let kept = {
+                    let mut r = Reuse::lock();
+                    r.live += l.size();
+                    r.take(l.size())
+                };
+                if let Some(p) = kept {
+                    return p;
+                }
                 let p = std::alloc::System.alloc(l);
-                if !p.is_null() {
+                if p.is_null() {
+                    Reuse::lock().live -= l.size();
+                } else {
                     advise_fresh(p, l.size());
                 }
                 p
@@ -82,7 +184,7 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
         if Self::big(layout).is_none() {
             return std::alloc::System.alloc_zeroed(layout);
         }
-        // after the advice, so the zeroing faults the block in as huge pages
+        // after the advice, so the zeroing faults a fresh block in as huge pages
         let p = self.alloc(layout);
         if !p.is_null() {
             std::ptr::write_bytes(p, 0, layout.size());
@@ -91,7 +193,18 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
         match Self::big(layout) {
-            Some(l) => std::alloc::System.dealloc(ptr, l),
+            Some(l) => {
+                let mut out = [(0usize, 0usize); SLOTS + 1];
+                let n = {
+                    let mut r = Reuse::lock();
+                    r.live -= l.size();
+                    r.keep(l.size(), ptr as usize, &mut out)
+                };
+                for &(size, addr) in &out[..n] {
+                    let lo = std::alloc::Layout::from_size_align_unchecked(size, PAGE);
+                    std::alloc::System.dealloc(addr as *mut u8, lo);
+                }
+            }
             None => std::alloc::System.dealloc(ptr, layout),
         }
     }
@@ -144,6 +257,53 @@ mod tests {
             let r = a.alloc(s);
             assert!(!r.is_null());
             a.dealloc(r, s);
+        }
+    }
+
+    /// Size classes: whole pages, at most 1/16 above the request from 32 pages on, and
+    /// one class for sizes that differ by less than that.
+    #[test]
+    fn size_classes_round_up_a_little() {
+        assert_eq!(size_class(1 << 20), PAGE);
+        assert_eq!(size_class(5 << 20), 3 * PAGE);
+        for size in [(70 << 20) + 1, 139_000_000, 555_555_555, 3 << 30] {
+            let c = size_class(size);
+            assert!(
+                c >= size
+                    && c.is_multiple_of(PAGE)
+                    && (c - size) as f64 <= size as f64 / 16.0 + PAGE as f64
+            );
+        }
+        assert_eq!(size_class(139_000_000), size_class(139_700_000));
+    }
+
+    /// A freed large block is handed out again for a request of the same class (and
+    /// zeroed where asked), not for another class; the cache never keeps more than is in
+    /// use.
+    #[test]
+    fn freed_large_blocks_are_reused() {
+        use std::alloc::{GlobalAlloc, Layout};
+        let a = HugeAlloc;
+        unsafe {
+            // a block in use, so that the freed one is kept (the cache holds at most as
+            // many bytes as are in use)
+            let hold = Layout::from_size_align(300 << 20, 8).unwrap();
+            let h = a.alloc(hold);
+            let l = Layout::from_size_align(100 << 20, 8).unwrap();
+            let p = a.alloc(l);
+            p.write(9);
+            a.dealloc(p, l);
+            assert!(HugeAlloc::reuse_bytes().0 >= size_class(l.size()));
+            // a slightly different length of the same class gets the same block, zeroed
+            let l2 = Layout::from_size_align((100 << 20) - 4096, 8).unwrap();
+            let q = a.alloc_zeroed(l2);
+            assert_eq!(q, p);
+            assert_eq!(*q, 0);
+            a.dealloc(q, l2);
+            a.dealloc(h, hold);
+            // nothing in use: nothing kept
+            let (kept, live) = HugeAlloc::reuse_bytes();
+            assert!(kept <= live, "kept {kept} live {live}");
         }
     }
 }

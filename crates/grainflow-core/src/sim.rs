@@ -795,6 +795,18 @@ impl Engine {
         self.wall_contacts.permute(&perm);
     }
 
+    /// Rebuild the neighbour list now, as a step does once a particle has moved more
+    /// than half the skin (spatial sort, candidate search, history carried over); the
+    /// state and the results of later steps are those of a build at this point. For
+    /// measurements of the build (`bench/scaling.py` times it per particle).
+    pub fn rebuild_now(&mut self) -> Result<()> {
+        self.prepare()?;
+        let t = std::time::Instant::now();
+        self.rebuild();
+        self.timers[2] += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
     fn rebuild(&mut self) {
         let pool = self.pool.take().expect("thread pool");
         pool.install(|| self.rebuild_lists());

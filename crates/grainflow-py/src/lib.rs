@@ -178,6 +178,12 @@ impl Engine {
     fn n(&self) -> usize {
         self.inner.particles.len()
     }
+    /// Rebuild the neighbour list now (spatial sort, candidate search, history carried
+    /// over), as a step does once a particle has moved more than half the skin; its time
+    /// goes to the `rebuild` timer.
+    fn rebuild_now(&mut self, py: Python<'_>) -> PyResult<()> {
+        py.allow_threads(|| self.inner.rebuild_now()).map_err(err)
+    }
     /// Neighbour-list builds so far.
     #[getter]
     fn builds(&self) -> u64 {
