@@ -416,6 +416,20 @@ impl NeighborList {
     /// per-particle data kept outside the list (the wall contacts).
     pub fn rebuild(&mut self, domain: &Domain, p: &mut ParticleSet, dimension: u32) -> Vec<usize> {
         let n = p.len();
+        // the arrays that the new list replaces and the history's carry-over does not
+        // read are freed first: the new ones then reuse their blocks (through
+        // `mem::HugeAlloc`'s reuse) instead of memory fresh from the system, and the
+        // build holds two generations of the history and the partners only
+        for v in [&mut self.rev_pos, &mut self.rev_pair, &mut self.rev_start] {
+            *v = Vec::new();
+        }
+        self.pairs = Vec::new();
+        self.touched = Vec::new();
+        self.shift = Vec::new();
+        self.row_delta = Vec::new();
+        self.step_row = Vec::new();
+        self.couples = Vec::new();
+        self.ref_pos = Vec::new();
         // wrap into the box (positions are only wrapped here, between rebuilds they may
         // leave the box by up to half the skin)
         p.pos
