@@ -15,6 +15,10 @@ written as a LAMMPS data file and run by the peers' shipped benchmark inputs
 ``peers.run_peer``: only the data file, the step count and the thermo interval change),
 on one MPI rank; the plot shows all codes.
 
+Each window holds the list builds that the settling stack triggers (one, at step 79, at
+every size); their share of the window is printed beside the cost, from the engine's
+``rebuild`` timer.
+
     python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
                             [--peers | --no-peers]
 """
@@ -123,13 +127,19 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp:
                 peer_ps = run_peers_on(bed(n, args.threads), steps, Path(tmp), repeat)
         t = float("inf")
+        t_build = 0.0
         for _ in range(repeat):
             sim = bed(n, args.threads)
             sim.prepare()
             sim.run_steps(10)  # warm up
+            b0 = sim.engine.timers()["rebuild"]
             t0 = time.perf_counter()
             sim.run_steps(steps)
-            t = min(t, time.perf_counter() - t0)
+            dt = time.perf_counter() - t0
+            if dt < t:
+                # the list builds inside the best window (the stack's settling moves
+                # every bed's particles alike, so each window holds the same builds)
+                t, t_build = dt, sim.engine.timers()["rebuild"] - b0
         o = sim.observables()
         with tempfile.TemporaryDirectory() as tmp:
             w = H5MDWriter(
@@ -154,6 +164,7 @@ def main() -> None:
                 "repeat": repeat,
                 "ps": sim.n * steps / t,
                 "ns_per_ps": t / (sim.n * steps) * 1e9,
+                "build_ns_per_ps": t_build / (sim.n * steps) * 1e9,
                 "bytes_per_particle": sim.engine.memory_bytes / sim.n,
                 "memory": sim.engine.memory_breakdown(),
                 "list_pairs_per_particle": sim.engine.list_pairs / sim.n,
@@ -168,7 +179,7 @@ def main() -> None:
         )
         print(
             f"N={r['n']:>8d}  {steps} steps best of {repeat}  {r['ps']:.3e} particle-steps/s  "
-            f"{r['ns_per_ps']:.1f} ns  "
+            f"{r['ns_per_ps']:.1f} ns (list builds {r['build_ns_per_ps']:.1f})  "
             f"{r['bytes_per_particle']:.0f} B/particle  C={r['contacts_per_particle']:.2f}  "
             f"H5MD frame {r['h5_frame_s']:.3f} s  {ratios}",
             flush=True,
@@ -193,6 +204,11 @@ def main() -> None:
             print(f"  {name:<18s} {per_p:7.1f} B/particle{note}")
     costs = np.array([r["ns_per_ps"] for r in rows])
     print(f"cost spread (max/min - 1): {costs.max() / costs.min() - 1:.1%}")
+    steps_only = np.array([r["ns_per_ps"] - r["build_ns_per_ps"] for r in rows])
+    print(
+        "cost spread without the list builds (max/min - 1): "
+        f"{steps_only.max() / steps_only.min() - 1:.1%}"
+    )
     import matplotlib
 
     matplotlib.use("Agg")
