@@ -171,7 +171,8 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
                 }
                 let p = std::alloc::System.alloc(l);
                 if p.is_null() {
-                    Reuse::lock().live -= l.size();
+                    let mut r = Reuse::lock();
+                    r.live = r.live.saturating_sub(l.size());
                 } else {
                     advise_fresh(p, l.size());
                 }
@@ -197,7 +198,7 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
                 let mut out = [(0usize, 0usize); SLOTS + 1];
                 let n = {
                     let mut r = Reuse::lock();
-                    r.live -= l.size();
+                    r.live = r.live.saturating_sub(l.size());
                     r.keep(l.size(), ptr as usize, &mut out)
                 };
                 for &(size, addr) in &out[..n] {
