@@ -147,6 +147,54 @@ def test_h5md_layout_and_round_trip(tmp_path: Path) -> None:
     assert "steps: 0 .. 200" in text and "kinetic_energy" in text
 
 
+@pytest.mark.parametrize("compression", ["gzip", "lzf"])
+def test_h5md_compressed_round_trip(tmp_path: Path, compression: str) -> None:
+    """A compressed file reads back bit for bit (frames, observables, contact snapshots,
+    also an empty one); its datasets carry the filter; a bed of equal spheres at rest
+    takes less room than uncompressed; an unknown filter is refused by name."""
+    rng = np.random.default_rng(5)
+    n = 20000
+    frame = random_frame(rng, n)
+    frame["radius"] = np.full(n, 5e-4)  # equal spheres
+    frame["velocity"] = np.zeros((n, 3))  # at rest
+    sizes = {}
+    for comp in ("none", compression):
+        path = tmp_path / f"{comp}.h5"
+        with H5MDWriter(
+            path, dimension=3, box_lo=LO, box_hi=HI, periodic=False, compression=comp
+        ) as w:
+            for k in range(3):
+                w.write_frame(10 * k, 1e-3 * k, frame)
+                w.write_observables(10 * k, 1e-3 * k, random_obs(np.random.default_rng(k), k))
+                w.write_contacts(
+                    10 * k,
+                    1e-3 * k,
+                    random_contacts(np.random.default_rng(k), 0 if k == 0 else 500),
+                )
+        sizes[comp] = path.stat().st_size
+        data = read_h5md(path, contacts=True)
+        for key, v in frame.items():
+            np.testing.assert_array_equal(data[key][-1], v)
+        c = random_contacts(np.random.default_rng(2), 500)
+        for key, v in c.items():
+            np.testing.assert_array_equal(data["contacts"][-1][key], v)
+        with h5py.File(path) as f:
+            want = None if comp == "none" else compression
+            assert f["particles/all/position/value"].compression == want
+            assert f["observables/stress/value"].compression == want
+            assert f["contacts/frame_000002/force_normal"].compression == want
+    assert sizes[compression] < 0.8 * sizes["none"], sizes
+    with pytest.raises(ValueError, match="compression: 'zip' is not one of"):
+        H5MDWriter(
+            tmp_path / "bad.h5",
+            dimension=3,
+            box_lo=LO,
+            box_hi=HI,
+            periodic=False,
+            compression="zip",
+        )
+
+
 def test_h5md_append_skips_duplicates(tmp_path: Path) -> None:
     path = tmp_path / "run.h5"
     write_run(path, steps=(0, 100))

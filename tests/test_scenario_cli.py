@@ -123,6 +123,7 @@ def test_vtk_series_reads_back(tmp_path):
             "finite",
         ),
         (('normal = "hertz"', 'normal = "hooke"'), "contact.normal", "one of"),
+        (("vtk = false", 'vtk = false\ncompression = "zip"'), "output.compression", "one of"),
         (
             ('material = "glass"\nradius', 'material = "steel"\nradius'),
             "particles[0].material",
@@ -216,6 +217,40 @@ def test_lammps_dump_output(tmp_path):
     frames = read_dump(tmp_path / "o" / "particles.dump")
     assert len(frames) == 6
     assert frames[-1].position.shape == (2, 3)
+
+
+def test_compressed_run_file(tmp_path):
+    """``[output] compression = "gzip"`` writes run.h5 with gzip (and shuffle) on the
+    particle values and observables; the frames read back as the frames of an
+    uncompressed run of the same scenario."""
+    import h5py
+
+    from grainflow.io import read_h5md
+
+    runs = {}
+    for comp in ("none", "gzip"):
+        sc = tmp_path / f"{comp}.toml"
+        sc.write_text(
+            EXAMPLE.replace("vtk = false", f'vtk = false\ncompression = "{comp}"').replace(
+                "duration = 0.01", "duration = 5e-5"
+            )
+        )
+        out = tmp_path / comp
+        assert main(["run", str(sc), "--out", str(out), "--no-progress"]) == 0
+        runs[comp] = read_h5md(out / "run.h5", contacts=True)
+        with h5py.File(out / "run.h5") as f:
+            # (this scenario's two spheres never touch: contact snapshots with
+            # contacts are checked in test_io)
+            ds = [f["particles/all/position/value"], f["observables/kinetic_energy/value"]]
+            want = None if comp == "none" else "gzip"
+            assert all(d.compression == want for d in ds), [d.compression for d in ds]
+            assert all(d.shuffle == (comp != "none") for d in ds)
+    a, b = runs["none"], runs["gzip"]
+    for k in ("position", "velocity", "id"):
+        np.testing.assert_array_equal(a[k], b[k])
+    np.testing.assert_array_equal(
+        a["observables"]["kinetic_energy"], b["observables"]["kinetic_energy"]
+    )
 
 
 def test_particles_added_after_a_run_keep_dt_and_contact_history():

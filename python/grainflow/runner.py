@@ -86,6 +86,7 @@ class _Writers:
                 periodic=per[: sim.dimension],
                 scenario_text=sim.scenario_text,
                 mode="a" if append else "w",
+                compression=output.compression,
             )
             if output.h5
             else None

@@ -140,6 +140,7 @@ class OutputSpec:
     h5: bool = True
     checkpoint_every: int = 10
     lammps_dump: bool = False
+    compression: str = "none"
 
 
 @dataclass
@@ -434,6 +435,7 @@ def parse_scenario(
         h5=o.boolean("h5", True),
         checkpoint_every=o.integer("checkpoint_every", 10, minimum=1),
         lammps_dump=o.boolean("lammps_dump", False),
+        compression=o.string("compression", "none", choices=("none", "gzip", "lzf")),
     )
     o.finish()
     st = top.table("stop", {})

@@ -34,6 +34,22 @@ __all__ = ["H5MDWriter", "read_h5md", "summarize"]
 PathLike = str | os.PathLike[str]
 
 PARTICLE_FIELDS = ("position", "velocity", "angular_velocity", "radius", "id")
+
+#: Compression filters a writer accepts: ``"none"``, or gzip (deflate, level 4) or LZF,
+#: each after the byte shuffle filter. Every HDF5 reader (h5py, h5dump, ParaView's H5MD
+#: readers) decodes gzip; LZF needs h5py's filter.
+COMPRESSION = ("none", "gzip", "lzf")
+
+
+def _filters(compression: str) -> dict[str, Any]:
+    """The ``create_dataset`` keywords of a compression name."""
+    if compression == "gzip":
+        return {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    if compression == "lzf":
+        return {"compression": "lzf", "shuffle": True}
+    return {}
+
+
 _STR = h5py.string_dtype("utf-8")
 
 
@@ -82,7 +98,9 @@ class _Element:
                 ds.resize(n, axis=0)
 
     @classmethod
-    def create(cls, parent: h5py.Group, name: str, first: np.ndarray) -> _Element:
+    def create(
+        cls, parent: h5py.Group, name: str, first: np.ndarray, filters: Mapping[str, Any]
+    ) -> _Element:
         g = parent.create_group(name)
         g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(1024,))
         g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(1024,))
@@ -94,6 +112,7 @@ class _Element:
             dtype=first.dtype,
             maxshape=(None, *(s if s else None for s in shape)),
             chunks=(rows, *(max(1, s) for s in shape)),
+            **filters,
         )
         return cls(g)
 
@@ -127,6 +146,12 @@ class H5MDWriter:
         mode: "w" creates or truncates; "a" reopens an existing file and appends
             (a missing file is created). Metadata of an existing file are kept.
         author: value of ``/h5md/author`` attr ``name``.
+        compression: ``"none"`` (default: the fastest frames), ``"gzip"`` or ``"lzf"``
+            ([`COMPRESSION`]) for the per-particle values, the observables and the
+            contact snapshots created by this writer (in mode "a", elements already in
+            the file keep their filters). A frame of the 1e6 scaling bed: 88 MB in 0.29
+            to 0.41 s uncompressed, 36.5 MB in 0.42 s with lzf, 21.8 MB in 1.1 s with
+            gzip.
 
     Every write method refuses a step that is not larger than the last stored one for
     the same element (returning False): a resumed run re-writing a step is skipped.
@@ -143,7 +168,11 @@ class H5MDWriter:
         scenario_text: str = "",
         mode: str = "w",
         author: str = "grainflow",
+        compression: str = "none",
     ) -> None:
+        if compression not in COMPRESSION:
+            raise ValueError(f"compression: {compression!r} is not one of {', '.join(COMPRESSION)}")
+        self._filters = _filters(compression)
         if mode not in ("w", "a"):
             raise ValueError(f"mode must be 'w' or 'a', got {mode!r}")
         if dimension not in (2, 3):
@@ -261,7 +290,9 @@ class H5MDWriter:
         for k, v in values.items():
             el = self._particles.get(k)
             if el is None:
-                el = self._particles[k] = _Element.create(self._file["particles/all"], k, v)
+                el = self._particles[k] = _Element.create(
+                    self._file["particles/all"], k, v, self._filters
+                )
             el.append(int(step), float(time), v)
         self._file.flush()
         return True
@@ -297,7 +328,7 @@ class H5MDWriter:
             el = self._observables.get(name)
             if el is None:
                 el = self._observables[name] = _Element.create(
-                    self._file["observables"], name, value
+                    self._file["observables"], name, value, self._filters
                 )
             el.append(int(step), float(time), value)
         self._file.flush()
@@ -320,7 +351,8 @@ class H5MDWriter:
             return False
         g = self._file["contacts"].create_group(f"frame_{self._contact_count:06d}")
         for k, v in values.items():
-            g.create_dataset(k, data=v)
+            # an empty array cannot be chunked, so it is stored as it is
+            g.create_dataset(k, data=v, **(self._filters if v.size else {}))
         g.attrs["time"] = np.float64(time)
         g.attrs["step"] = np.int64(step)  # last: a frame without it is unfinished
         self._contact_count += 1
