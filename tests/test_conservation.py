@@ -170,6 +170,10 @@ def test_a_forced_list_build_carries_the_contacts_over():
             sim.engine.rebuild_now()
             assert sim.engine.builds == b0 + 1
             assert sim.engine.timers()["rebuild"] > t0
+            # the pair forces come with the next evaluation (a diagnostic: documented)
+            c = sim.engine.contacts()
+            pair = c["j"] >= 0
+            assert pair.any() and not c["force_normal"][pair].any()
         sim.run_steps(100)
         out.append((snapshot(sim), sim.observables()["elastic_energy"]))
     (a, ea), (b, eb) = out

@@ -200,7 +200,9 @@ class Engine:
     def rebuild_now(self) -> None:
         """Rebuild the neighbour list now (spatial sort, candidate search, history
         carried over), as a step does once a particle has moved more than half the
-        skin; the time goes to the ``rebuild`` timer."""
+        skin; the time goes to the ``rebuild`` timer. A diagnostic for timing the
+        build: the pair forces are filled by the next step, so ``contacts()`` and the
+        contact stress read before it show the pair contacts without force."""
 
     @property
     def builds(self) -> int:

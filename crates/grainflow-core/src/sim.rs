@@ -797,8 +797,10 @@ impl Engine {
 
     /// Rebuild the neighbour list now, as a step does once a particle has moved more
     /// than half the skin (spatial sort, candidate search, history carried over); the
-    /// state and the results of later steps are those of a build at this point. For
-    /// measurements of the build (`bench/scaling.py` times it per particle).
+    /// state and the results of later steps are those of a build at this point. A
+    /// diagnostic for timing the build: as inside a step, the new list's pair forces are
+    /// filled by the next evaluation, so the contact snapshot and the contact stress
+    /// read between this call and the next step show the pair contacts without force.
     pub fn rebuild_now(&mut self) -> Result<()> {
         self.prepare()?;
         let t = std::time::Instant::now();

@@ -180,7 +180,8 @@ impl Engine {
     }
     /// Rebuild the neighbour list now (spatial sort, candidate search, history carried
     /// over), as a step does once a particle has moved more than half the skin; its time
-    /// goes to the `rebuild` timer.
+    /// goes to the `rebuild` timer. A diagnostic: the pair forces are filled by the next
+    /// step (contacts and contact stress read before it show pair contacts without force).
     fn rebuild_now(&mut self, py: Python<'_>) -> PyResult<()> {
         py.allow_threads(|| self.inner.rebuild_now()).map_err(err)
     }
