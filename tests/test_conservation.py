@@ -156,8 +156,8 @@ def test_results_identical_for_1_and_2_threads():
 
 
 def test_a_forced_list_build_carries_the_contacts_over():
-    """``rebuild_now`` (a list build at an arbitrary step, as the scaling bench's build
-    timing uses) re-sorts the particles and carries every contact's history over: the
+    """``rebuild_now`` (a list build at an arbitrary step, a diagnostic for timing the
+    build) re-sorts the particles and carries every contact's history over: the
     settling bed 100 steps later is the bed without the extra build, up to the rounding
     of sums taken in another order (positions to 1e-12 m, elastic energy to 1e-9)."""
     out = []

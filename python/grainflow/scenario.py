@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from grainflow.errors import ScenarioError
+from grainflow.io.h5md import COMPRESSION
 from grainflow.simulation import (
     NORMAL_LAWS,
     ROLLING_LAWS,
@@ -435,7 +436,7 @@ def parse_scenario(
         h5=o.boolean("h5", True),
         checkpoint_every=o.integer("checkpoint_every", 10, minimum=1),
         lammps_dump=o.boolean("lammps_dump", False),
-        compression=o.string("compression", "none", choices=("none", "gzip", "lzf")),
+        compression=o.string("compression", "none", choices=COMPRESSION),
     )
     o.finish()
     st = top.table("stop", {})

@@ -420,9 +420,9 @@ impl NeighborList {
         // read are freed first: the new ones then reuse their blocks (through
         // `mem::HugeAlloc`'s reuse) instead of memory fresh from the system, and the
         // build holds two generations of the history and the partners only
-        for v in [&mut self.rev_pos, &mut self.rev_pair, &mut self.rev_start] {
-            *v = Vec::new();
-        }
+        self.rev_pos = Vec::new();
+        self.rev_pair = Vec::new();
+        self.rev_start = Vec::new();
         self.pairs = Vec::new();
         self.touched = Vec::new();
         self.shift = Vec::new();

@@ -35,19 +35,17 @@ PathLike = str | os.PathLike[str]
 
 PARTICLE_FIELDS = ("position", "velocity", "angular_velocity", "radius", "id")
 
-#: Compression filters a writer accepts: ``"none"``, or gzip (deflate, level 4) or LZF,
-#: each after the byte shuffle filter. Every HDF5 reader (h5py, h5dump, ParaView's H5MD
-#: readers) decodes gzip; LZF needs h5py's filter.
-COMPRESSION = ("none", "gzip", "lzf")
-
-
-def _filters(compression: str) -> dict[str, Any]:
-    """The ``create_dataset`` keywords of a compression name."""
-    if compression == "gzip":
-        return {"compression": "gzip", "compression_opts": 4, "shuffle": True}
-    if compression == "lzf":
-        return {"compression": "lzf", "shuffle": True}
-    return {}
+#: The ``create_dataset`` keywords of each compression name a writer accepts:
+#: ``"none"``, or gzip (deflate, level 4) or LZF, each after the byte shuffle filter.
+#: Every HDF5 reader (h5py, h5dump, ParaView's H5MD readers) decodes gzip; LZF needs
+#: h5py's filter.
+FILTERS: dict[str, dict[str, Any]] = {
+    "none": {},
+    "gzip": {"compression": "gzip", "compression_opts": 4, "shuffle": True},
+    "lzf": {"compression": "lzf", "shuffle": True},
+}
+#: The compression names, in order.
+COMPRESSION = tuple(FILTERS)
 
 
 _STR = h5py.string_dtype("utf-8")
@@ -147,7 +145,7 @@ class H5MDWriter:
             (a missing file is created). Metadata of an existing file are kept.
         author: value of ``/h5md/author`` attr ``name``.
         compression: ``"none"`` (default: the fastest frames), ``"gzip"`` or ``"lzf"``
-            ([`COMPRESSION`]) for the per-particle values, the observables and the
+            (``COMPRESSION``) for the per-particle values, the observables and the
             contact snapshots created by this writer (in mode "a", elements already in
             the file keep their filters). A frame of the 1e6 scaling bed: 88 MB in 0.29
             to 0.41 s uncompressed, 36.5 MB in 0.42 s with lzf, 21.8 MB in 1.1 s with
@@ -172,7 +170,7 @@ class H5MDWriter:
     ) -> None:
         if compression not in COMPRESSION:
             raise ValueError(f"compression: {compression!r} is not one of {', '.join(COMPRESSION)}")
-        self._filters = _filters(compression)
+        self._filters = FILTERS[compression]
         if mode not in ("w", "a"):
             raise ValueError(f"mode must be 'w' or 'a', got {mode!r}")
         if dimension not in (2, 3):
