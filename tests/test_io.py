@@ -449,6 +449,30 @@ def test_lammps_reads_benchmark_bed() -> None:
     np.testing.assert_allclose(d.density, 2500, rtol=1e-12)
 
 
+def test_text_rows_read_back_bit_for_bit_and_refuse_bad_columns() -> None:
+    """The compiled row formatter behind the LAMMPS writers: every float reads back to
+    the same bits (shortest form; tiny, huge, negative zero and non-finite values
+    included), integers as written, one line per row; bad columns are refused."""
+    from grainflow._core import format_rows
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=5000) * 10.0 ** rng.integers(-30, 30, size=5000)
+    x[:6] = [1e-5, 1e16, -0.0, 0.1 + 0.2, 5e-324, 1.7976931348623157e308]
+    ids = rng.integers(-(2**62), 2**62, size=5000)
+    text = bytes(format_rows([ids, x])).decode()
+    lines = text.splitlines()
+    assert len(lines) == 5000 and text.endswith("\n")
+    back_ids = np.array([int(ln.split(" ")[0]) for ln in lines])
+    back_x = np.array([float(ln.split(" ")[1]) for ln in lines])
+    np.testing.assert_array_equal(back_ids, ids)
+    assert back_x.view(np.int64).tolist() == x.view(np.int64).tolist()
+    assert bytes(format_rows([np.array([np.nan, np.inf, -np.inf])])) == b"nan\ninf\n-inf\n"
+    with pytest.raises(ValueError, match="length"):
+        format_rows([np.arange(3), np.zeros(2)])
+    with pytest.raises(ValueError, match=r"columns\[0\]"):
+        format_rows([np.zeros((2, 2))])
+
+
 def test_lammps_dump_round_trip(tmp_path: Path) -> None:
     rng = np.random.default_rng(13)
     path = tmp_path / "traj.dump"

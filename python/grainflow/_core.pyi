@@ -18,7 +18,7 @@ from typing import Any, Literal, TypedDict, final, overload
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Engine", "hertz_restitution", "__version__"]
+__all__ = ["Engine", "format_rows", "hertz_restitution", "__version__"]
 
 __version__: str
 """Version of the grainflow-core crate the module was built from."""
@@ -297,6 +297,15 @@ class Engine:
         - ``branch`` (M, 3) m: x_i − x_j (minimum image), or centre minus contact point
           for walls.
         """
+
+def format_rows(columns: list[np.ndarray]) -> bytes:
+    """Rows of text from 1-D columns (int64 or float64 arrays of one length).
+
+    Values are separated by one space and each row ends in a newline; floats are written
+    in the shortest form that reads back the same number (``nan``, ``inf``, ``-inf``
+    when not finite). Used by the LAMMPS data and dump writers. Raises ValueError for a
+    column of another dtype or shape, or columns of different lengths.
+    """
 
 def hertz_restitution(alpha: float) -> tuple[float, float]:
     """Restitution and dimensionless contact time of the damped Hertz law.

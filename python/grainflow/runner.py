@@ -101,12 +101,18 @@ class _Writers:
         sim = self.sim
         step, t = sim.step, sim.time
         obs = sim.observables()
+        # each particle array is read from the engine once per frame and shared by the
+        # writers (each read orders the engine's slots by id)
+        cache: dict[str, np.ndarray] = {}
+
+        def arr(name: str) -> np.ndarray:
+            if name not in cache:
+                cache[name] = sim.array(name)
+            return cache[name]
+
+        frame = ("position", "velocity", "angular_velocity", "radius", "id")
         if self.h5 is not None:
-            arrays = {
-                k: sim.array(k)
-                for k in ("position", "velocity", "angular_velocity", "radius", "id")
-            }
-            self.h5.write_frame(step, t, arrays)
+            self.h5.write_frame(step, t, {k: arr(k) for k in frame})
             o = {k: v for k, v in obs.items() if k not in ("step", "wall_forces")}
             for k, f in enumerate(obs["wall_forces"]):
                 o[f"wall_force_{k}"] = f
@@ -118,25 +124,18 @@ class _Writers:
             write_dump(
                 self.dump,
                 step,
-                sim.ids,
-                sim.array("material") + 1,
-                sim.positions,
-                sim.velocities,
-                sim.radii,
+                arr("id"),
+                arr("material") + 1,
+                arr("position"),
+                arr("velocity"),
+                arr("radius"),
                 lo,
                 hi,
                 append=True,
                 periodic=per,
             )
         if self.vtk is not None:
-            self.vtk.write(
-                step,
-                t,
-                {
-                    k: sim.array(k)
-                    for k in ("position", "velocity", "angular_velocity", "radius", "id")
-                },
-            )
+            self.vtk.write(step, t, {k: arr(k) for k in frame})
         self.frames += 1
         return obs
 

@@ -24,6 +24,7 @@ pub mod observe;
 mod pair_lanes;
 pub mod sim;
 pub mod state;
+pub mod text;
 pub mod vec3;
 pub mod wall;
 pub mod wall_contacts;

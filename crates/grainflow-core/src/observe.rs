@@ -2,7 +2,9 @@
 use crate::contact;
 use crate::sim::Engine;
 use crate::vec3::*;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::mem::MaybeUninit;
 
 /// Global observables at one instant.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -56,78 +58,214 @@ pub struct ContactSnapshot {
     pub branch: Vec<V3>,
 }
 
+/// Rows (particles) per block of the observables' passes: each block's partial sums are
+/// added in block order, so the results do not depend on the thread count.
+const OBS_BLOCK: usize = 4096;
+
+/// A pair whose squared distance exceeds `APART (R_i + R_j)^2` is apart whatever the
+/// rounding of the square root (the exact test `R_i + R_j - r <= 0` decides the rest).
+const APART: f64 = 1.0 + 1e-12;
+
+/// Partial sums of one block for [`Engine::observables`]: the stress (kinetic part and
+/// virial), the elastic energy and the contact counts.
+#[derive(Default)]
+struct BlockSums {
+    s: [[f64; 3]; 3],
+    ee: f64,
+    cc: u64,
+    wc: u64,
+}
+
+impl ContactSnapshot {
+    /// An empty snapshot with room for `n` contacts in every array.
+    fn with_capacity(n: usize) -> ContactSnapshot {
+        ContactSnapshot {
+            i: Vec::with_capacity(n),
+            j: Vec::with_capacity(n),
+            point: Vec::with_capacity(n),
+            normal: Vec::with_capacity(n),
+            overlap: Vec::with_capacity(n),
+            force_normal: Vec::with_capacity(n),
+            force_tangential: Vec::with_capacity(n),
+            branch: Vec::with_capacity(n),
+        }
+    }
+}
+
+/// One block's part of every array of a [`ContactSnapshot`] being filled.
+struct BlockOut<'a> {
+    i: &'a mut [MaybeUninit<u64>],
+    j: &'a mut [MaybeUninit<i64>],
+    point: &'a mut [MaybeUninit<V3>],
+    normal: &'a mut [MaybeUninit<V3>],
+    overlap: &'a mut [MaybeUninit<f64>],
+    force_normal: &'a mut [MaybeUninit<V3>],
+    force_tangential: &'a mut [MaybeUninit<V3>],
+    branch: &'a mut [MaybeUninit<V3>],
+}
+
+impl<'a> BlockOut<'a> {
+    /// The first `m` contacts, and the rest.
+    fn split_at(self, m: usize) -> (BlockOut<'a>, BlockOut<'a>) {
+        let (i, i2) = self.i.split_at_mut(m);
+        let (j, j2) = self.j.split_at_mut(m);
+        let (point, point2) = self.point.split_at_mut(m);
+        let (normal, normal2) = self.normal.split_at_mut(m);
+        let (overlap, overlap2) = self.overlap.split_at_mut(m);
+        let (force_normal, fn2) = self.force_normal.split_at_mut(m);
+        let (force_tangential, ft2) = self.force_tangential.split_at_mut(m);
+        let (branch, branch2) = self.branch.split_at_mut(m);
+        (
+            BlockOut {
+                i,
+                j,
+                point,
+                normal,
+                overlap,
+                force_normal,
+                force_tangential,
+                branch,
+            },
+            BlockOut {
+                i: i2,
+                j: j2,
+                point: point2,
+                normal: normal2,
+                overlap: overlap2,
+                force_normal: fn2,
+                force_tangential: ft2,
+                branch: branch2,
+            },
+        )
+    }
+}
+
 impl Engine {
-    /// Compute the observables at the current state (fixed summation order).
+    /// Run `f` in the engine's thread pool (or on this thread without one).
+    fn in_pool<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(pool) => pool.install(f),
+            None => f(),
+        }
+    }
+
+    /// Compute the observables at the current state. The particles are summed in blocks
+    /// of [`OBS_BLOCK`] (in parallel), and the blocks' sums in block order: the same
+    /// bits for any thread count.
     pub fn observables(&self) -> Observables {
         let p = &self.particles;
         let n = p.len();
-        let mut ke = 0.0;
-        let mut re = 0.0;
-        let mut mtot = 0.0;
-        let mut mom = [0.0; 3];
-        for i in 0..n {
-            ke += 0.5 * p.mass[i] * norm2(p.vel[i]);
-            re += 0.5 * p.inertia[i] * norm2(p.omega[i]);
-            if !p.frozen[i] {
-                mtot += p.mass[i];
-                mom = add(mom, scale(p.vel[i], p.mass[i]));
-            }
+        let blocks = n.div_ceil(OBS_BLOCK);
+        let range = |b: usize| b * OBS_BLOCK..((b + 1) * OBS_BLOCK).min(n);
+        // kinetic energies, mass and momentum of the free particles
+        let parts: Vec<(f64, f64, f64, V3)> = self.in_pool(|| {
+            (0..blocks)
+                .into_par_iter()
+                .map(|b| {
+                    let (mut ke, mut re, mut mtot, mut mom) = (0.0, 0.0, 0.0, [0.0; 3]);
+                    for i in range(b) {
+                        ke += 0.5 * p.mass[i] * norm2(p.vel[i]);
+                        re += 0.5 * p.inertia[i] * norm2(p.omega[i]);
+                        if !p.frozen[i] {
+                            mtot += p.mass[i];
+                            mom = add(mom, scale(p.vel[i], p.mass[i]));
+                        }
+                    }
+                    (ke, re, mtot, mom)
+                })
+                .collect()
+        });
+        let (mut ke, mut re, mut mtot, mut mom) = (0.0, 0.0, 0.0, [0.0; 3]);
+        for &(k, r, m, q) in &parts {
+            ke += k;
+            re += r;
+            mtot += m;
+            mom = add(mom, q);
         }
         let vmean = if mtot > 0.0 {
             scale(mom, 1.0 / mtot)
         } else {
             [0.0; 3]
         };
-        let mut s = [[0.0; 3]; 3];
-        for i in 0..n {
-            if p.frozen[i] {
-                continue;
-            }
-            let v = sub(p.vel[i], vmean);
-            for a in 0..3 {
-                for b in 0..3 {
-                    s[a][b] += p.mass[i] * v[a] * v[b];
-                }
-            }
-        }
-        let mut ee = 0.0;
-        let mut cc = 0u64;
-        let mut wc = 0u64;
         let nl = &self.nlist;
-        for i in 0..n {
-            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
-                let j = nl.j[k] as usize;
-                let l = self.domain.delta(p.pos[i], p.pos[j]);
-                let r = norm(l);
-                let delta = p.radius[i] + p.radius[j] - r;
-                // the stored force of the last evaluation: a contact's, or the pull of a
-                // capillary bridge or van der Waals on a pair apart (zero otherwise),
-                // which counts in the stress, not as a contact
-                add_dyad(&mut s, l, nl.pairs[nl.rev_pos[k] as usize].force);
-                if delta <= 0.0 {
-                    continue;
+        let sums: Vec<BlockSums> = self.in_pool(|| {
+            (0..blocks)
+                .into_par_iter()
+                .map(|b| {
+                    let mut o = BlockSums::default();
+                    for i in range(b) {
+                        if !p.frozen[i] {
+                            let v = sub(p.vel[i], vmean);
+                            for a in 0..3 {
+                                for c in 0..3 {
+                                    o.s[a][c] += p.mass[i] * v[a] * v[c];
+                                }
+                            }
+                        }
+                        for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
+                            let j = nl.j[k] as usize;
+                            // the stored force of the last evaluation: a contact's, or
+                            // the pull of a capillary bridge or van der Waals on a pair
+                            // apart, which counts in the stress, not as a contact; a pair
+                            // apart and free has none (and adds nothing)
+                            let f = nl.pairs[nl.rev_pos[k] as usize].force;
+                            let (ri, rj) = (p.radius[i], p.radius[j]);
+                            let l = self.domain.delta(p.pos[i], p.pos[j]);
+                            if f != [0.0; 3] {
+                                add_dyad(&mut o.s, l, f);
+                            }
+                            // apart beyond doubt: the exact test below needs the root
+                            let r2 = norm2(l);
+                            if r2 > APART * (ri + rj) * (ri + rj) {
+                                continue;
+                            }
+                            let delta = ri + rj - r2.sqrt();
+                            if delta <= 0.0 {
+                                continue;
+                            }
+                            o.cc += 1;
+                            let reff = ri * rj / (ri + rj);
+                            let law = &self.table
+                                [p.material[i] as usize * self.n_mat + p.material[j] as usize];
+                            o.ee += contact::elastic_energy(law, delta, reff, nl.hist_at(k));
+                        }
+                        for (w, wall) in self.walls.iter().enumerate() {
+                            let dist = wall.distance(p.pos[i]);
+                            let delta = p.radius[i] - dist;
+                            let f = self.wall_contacts.force(i, w);
+                            if delta <= 0.0 {
+                                // apart but pulled (bridge, van der Waals; zero otherwise):
+                                // branch to the wall point
+                                add_dyad(&mut o.s, scale(wall.normal, dist), f);
+                                continue;
+                            }
+                            o.wc += 1;
+                            let law = &self.table
+                                [p.material[i] as usize * self.n_mat + wall.material as usize];
+                            o.ee += contact::elastic_energy(
+                                law,
+                                delta,
+                                p.radius[i],
+                                self.wall_contacts.hist(i, w),
+                            );
+                            add_dyad(&mut o.s, scale(wall.normal, p.radius[i]), f);
+                        }
+                    }
+                    o
+                })
+                .collect()
+        });
+        let mut s = [[0.0; 3]; 3];
+        let (mut ee, mut cc, mut wc) = (0.0, 0u64, 0u64);
+        for o in &sums {
+            for a in 0..3 {
+                for c in 0..3 {
+                    s[a][c] += o.s[a][c];
                 }
-                cc += 1;
-                let reff = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-                let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
-                ee += contact::elastic_energy(law, delta, reff, nl.hist_at(k));
             }
-            for (w, wall) in self.walls.iter().enumerate() {
-                let dist = wall.distance(p.pos[i]);
-                let delta = p.radius[i] - dist;
-                let f = self.wall_contacts.force(i, w);
-                if delta <= 0.0 {
-                    // apart but pulled (bridge, van der Waals; zero otherwise): branch to
-                    // the wall point
-                    add_dyad(&mut s, scale(wall.normal, dist), f);
-                    continue;
-                }
-                wc += 1;
-                let law = &self.table[p.material[i] as usize * self.n_mat + wall.material as usize];
-                ee +=
-                    contact::elastic_energy(law, delta, p.radius[i], self.wall_contacts.hist(i, w));
-                add_dyad(&mut s, scale(wall.normal, p.radius[i]), f);
-            }
+            ee += o.ee;
+            cc += o.cc;
+            wc += o.wc;
         }
         let vol = self.domain.volume(self.dimension);
         for row in s.iter_mut() {
@@ -161,34 +299,110 @@ impl Engine {
         }
     }
 
-    /// Every touching pair and wall contact with its geometry and forces.
+    /// Every touching pair and wall contact with its geometry and forces: the pairs in
+    /// slot order of i, then each wall's contacts. The pairs are counted per block of
+    /// rows, then written in place per block (both in parallel): the arrays are
+    /// allocated once, at their final size.
     pub fn contacts(&self) -> ContactSnapshot {
         let p = &self.particles;
         let nl = &self.nlist;
-        let mut c = ContactSnapshot::default();
-        for i in 0..p.len() {
+        let n = p.len();
+        let blocks = n.div_ceil(OBS_BLOCK);
+        // the touching pairs of row i as (k, j, branch l, distance r, overlap)
+        let touching = |i: usize, visit: &mut dyn FnMut(usize, usize, V3, f64, f64)| {
             for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
                 let j = nl.j[k] as usize;
+                let (ri, rj) = (p.radius[i], p.radius[j]);
                 let l = self.domain.delta(p.pos[i], p.pos[j]);
-                let r = norm(l);
-                let delta = p.radius[i] + p.radius[j] - r;
-                if delta <= 0.0 {
+                // apart beyond doubt: the exact test below needs the root
+                if norm2(l) > APART * (ri + rj) * (ri + rj) {
                     continue;
                 }
-                let nrm = scale(l, 1.0 / r);
-                let f = nl.pairs[nl.rev_pos[k] as usize].force;
-                let fnv = scale(nrm, dot(f, nrm));
-                c.i.push(p.id[i]);
-                c.j.push(p.id[j] as i64);
-                // point on the plane of overlap, midway in the overlap zone
-                c.point
-                    .push(sub(p.pos[i], scale(nrm, p.radius[i] - 0.5 * delta)));
-                c.normal.push(nrm);
-                c.overlap.push(delta);
-                c.force_normal.push(fnv);
-                c.force_tangential.push(sub(f, fnv));
-                c.branch.push(l);
+                let r = norm(l);
+                let delta = ri + rj - r;
+                if delta > 0.0 {
+                    visit(k, j, l, r, delta);
+                }
             }
+        };
+        let rows = |b: usize| b * OBS_BLOCK..((b + 1) * OBS_BLOCK).min(n);
+        let counts: Vec<usize> = self.in_pool(|| {
+            (0..blocks)
+                .into_par_iter()
+                .map(|b| {
+                    let mut m = 0;
+                    for i in rows(b) {
+                        touching(i, &mut |_, _, _, _, _| m += 1);
+                    }
+                    m
+                })
+                .collect()
+        });
+        let pairs: usize = counts.iter().sum();
+        let walls: usize = (0..self.walls.len())
+            .map(|w| {
+                let wall = &self.walls[w];
+                (0..n)
+                    .filter(|&i| p.radius[i] - wall.distance(p.pos[i]) > 0.0)
+                    .count()
+            })
+            .sum();
+        let mut c = ContactSnapshot::with_capacity(pairs + walls);
+        {
+            // the pairs are written straight into the arrays' spare room (no zero fill
+            // first: the memory is touched once, by the threads that fill it)
+            let mut parts: Vec<BlockOut<'_>> = Vec::with_capacity(blocks);
+            let mut rest = BlockOut {
+                i: &mut c.i.spare_capacity_mut()[..pairs],
+                j: &mut c.j.spare_capacity_mut()[..pairs],
+                point: &mut c.point.spare_capacity_mut()[..pairs],
+                normal: &mut c.normal.spare_capacity_mut()[..pairs],
+                overlap: &mut c.overlap.spare_capacity_mut()[..pairs],
+                force_normal: &mut c.force_normal.spare_capacity_mut()[..pairs],
+                force_tangential: &mut c.force_tangential.spare_capacity_mut()[..pairs],
+                branch: &mut c.branch.spare_capacity_mut()[..pairs],
+            };
+            for &m in &counts {
+                let (head, tail) = rest.split_at(m);
+                parts.push(head);
+                rest = tail;
+            }
+            self.in_pool(|| {
+                parts.into_par_iter().enumerate().for_each(|(b, o)| {
+                    let mut q = 0;
+                    for i in rows(b) {
+                        touching(i, &mut |k, j, l, r, delta| {
+                            let nrm = scale(l, 1.0 / r);
+                            let f = nl.pairs[nl.rev_pos[k] as usize].force;
+                            let fnv = scale(nrm, dot(f, nrm));
+                            o.i[q].write(p.id[i]);
+                            o.j[q].write(p.id[j] as i64);
+                            // point on the plane of overlap, midway in the overlap zone
+                            o.point[q].write(sub(p.pos[i], scale(nrm, p.radius[i] - 0.5 * delta)));
+                            o.normal[q].write(nrm);
+                            o.overlap[q].write(delta);
+                            o.force_normal[q].write(fnv);
+                            o.force_tangential[q].write(sub(f, fnv));
+                            o.branch[q].write(l);
+                            q += 1;
+                        });
+                    }
+                    // the same test as the count: every entry of the block written
+                    assert_eq!(q, o.i.len(), "contact count changed between passes");
+                });
+            });
+        }
+        // SAFETY: entries 0..pairs of every array were written above (each block wrote
+        // exactly its counted entries, asserted), and pairs <= capacity.
+        unsafe {
+            c.i.set_len(pairs);
+            c.j.set_len(pairs);
+            c.point.set_len(pairs);
+            c.normal.set_len(pairs);
+            c.overlap.set_len(pairs);
+            c.force_normal.set_len(pairs);
+            c.force_tangential.set_len(pairs);
+            c.branch.set_len(pairs);
         }
         for (w, wall) in self.walls.iter().enumerate() {
             for i in 0..p.len() {

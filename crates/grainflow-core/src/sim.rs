@@ -87,7 +87,7 @@ pub struct Engine {
     pub prepared: bool,
     next_id: u64,
     #[serde(skip)]
-    pool: Option<rayon::ThreadPool>,
+    pub(crate) pool: Option<rayon::ThreadPool>,
     /// Wall-clock seconds spent per phase since construction or restore (not part of
     /// the state): [kick+drift, rebuild check, rebuild, pair forces, gather+walls, kick].
     #[serde(skip)]

@@ -34,7 +34,13 @@ fn v3(a: &PyReadonlyArray2<f64>, key: &str, n: usize) -> PyResult<Vec<[f64; 3]>>
 
 fn vecs<'py>(py: Python<'py>, v: Vec<[f64; 3]>) -> Bound<'py, PyArray2<f64>> {
     let n = v.len();
-    let flat: Vec<f64> = v.into_iter().flatten().collect();
+    // the same allocation seen as 3 n numbers (no copy): `[f64; 3]` is three `f64` with
+    // no padding, so length and capacity scale by 3 and the layout's size and alignment
+    // stay those the allocation was made with
+    let mut v = std::mem::ManuallyDrop::new(v);
+    let (ptr, len, cap) = (v.as_mut_ptr() as *mut f64, v.len(), v.capacity());
+    // SAFETY: see above; `v` is not used or dropped after this.
+    let flat = unsafe { Vec::from_raw_parts(ptr, 3 * len, 3 * cap) };
     flat.into_pyarray_bound(py)
         .reshape([n, 3])
         .expect("reshape")
@@ -329,11 +335,63 @@ fn hertz_restitution(alpha: f64) -> (f64, f64) {
     grainflow_core::contact::hertz_restitution(alpha)
 }
 
+/// Rows of text from 1-D columns (int64 or float64 arrays of one length): values
+/// separated by a space, each row ending in a newline, floats in their shortest form
+/// that reads back the same. Used by the LAMMPS data and dump writers.
+#[pyfunction]
+fn format_rows<'py>(
+    py: Python<'py>,
+    columns: Vec<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyBytes>> {
+    enum Held<'py> {
+        Int(PyReadonlyArray1<'py, i64>),
+        Float(PyReadonlyArray1<'py, f64>),
+    }
+    let mut held = Vec::with_capacity(columns.len());
+    for (k, c) in columns.iter().enumerate() {
+        if let Ok(a) = c.extract::<PyReadonlyArray1<'py, i64>>() {
+            held.push(Held::Int(a));
+        } else if let Ok(a) = c.extract::<PyReadonlyArray1<'py, f64>>() {
+            held.push(Held::Float(a));
+        } else {
+            return Err(PyValueError::new_err(format!(
+                "columns[{k}]: expected a 1-D int64 or float64 array"
+            )));
+        }
+    }
+    let mut cols = Vec::with_capacity(held.len());
+    for (k, h) in held.iter().enumerate() {
+        let not_contiguous = || PyValueError::new_err(format!("columns[{k}]: not contiguous"));
+        cols.push(match h {
+            Held::Int(a) => {
+                grainflow_core::text::Column::Int(a.as_slice().map_err(|_| not_contiguous())?)
+            }
+            Held::Float(a) => {
+                grainflow_core::text::Column::Float(a.as_slice().map_err(|_| not_contiguous())?)
+            }
+        });
+    }
+    let blocks = py
+        .allow_threads(|| grainflow_core::text::format_blocks(&cols))
+        .map_err(err)?;
+    // copied straight into the bytes object (no buffer of the whole text on this side)
+    let total = blocks.iter().map(Vec::len).sum();
+    PyBytes::new_bound_with(py, total, |buf| {
+        let mut at = 0;
+        for b in &blocks {
+            buf[at..at + b.len()].copy_from_slice(b);
+            at += b.len();
+        }
+        Ok(())
+    })
+}
+
 /// The compiled core of grainflow.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Engine>()?;
     m.add_function(wrap_pyfunction!(hertz_restitution, m)?)?;
+    m.add_function(wrap_pyfunction!(format_rows, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

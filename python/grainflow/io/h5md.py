@@ -69,10 +69,12 @@ def _grainflow_version() -> str:
 def _as_stored(value: ArrayLike) -> np.ndarray:
     """Convert to the stored dtype: int64 for integers and booleans, float64 otherwise."""
     arr = np.asarray(value)
+    # no copy when the array already has the stored dtype (a 1e6 frame with its contacts
+    # spent about 1 s in copies)
     if arr.dtype.kind in "biu":
-        return arr.astype(np.int64)
+        return arr.astype(np.int64, copy=False)
     if arr.dtype.kind == "f":
-        return arr.astype(np.float64)
+        return arr.astype(np.float64, copy=False)
     raise ValueError(f"cannot store values of dtype {arr.dtype}")
 
 

@@ -275,11 +275,20 @@ def read_data(path: PathLike) -> LammpsData:
     )
 
 
-def _fmt(values: np.ndarray) -> list[str]:
-    """Format a 1-D array with shortest round-trip representation (repr)."""
-    if values.dtype.kind in "iu":
-        return [str(v) for v in values.tolist()]
-    return [repr(v) for v in values.astype(np.float64).tolist()]
+def _write_rows(fh: IO[str], cols: Sequence[np.ndarray]) -> None:
+    """Write the rows of 1-D columns (int64 or float64) to ``fh``, one line per row,
+    floats in the shortest form that reads back the same number. The text is formatted
+    in the compiled core (a 1e6-particle dump frame took about 5 s with ``repr`` per
+    value) and written as bytes to the file under ``fh``."""
+    from grainflow._core import format_rows
+
+    arrays = [
+        np.ascontiguousarray(c, dtype=np.int64 if c.dtype.kind in "biu" else np.float64)
+        for c in cols
+    ]
+    text = format_rows(arrays)
+    fh.flush()
+    fh.buffer.write(text)  # type: ignore[attr-defined]
 
 
 def _as(name: str, value: ArrayLike, shape: tuple[int, ...], dtype: type) -> np.ndarray:
@@ -307,9 +316,10 @@ def write_data(
     """Write an ``atom_style sphere`` data file that LAMMPS ``read_data`` accepts.
 
     Shapes: ids, types, diameter, density (N,); position, image, velocity,
-    angular_velocity (N, 3); box_lo, box_hi (3,). Floats are written with repr precision,
-    so ``read_data`` returns them bit for bit. A ``Velocities`` section is written when
-    velocity or angular_velocity is given (the other one then counts as zero).
+    angular_velocity (N, 3); box_lo, box_hi (3,). Floats are written in the shortest form
+    that reads back the same number, so ``read_data`` returns them bit for bit. A
+    ``Velocities`` section is written when velocity or angular_velocity is given (the
+    other one then counts as zero).
     """
     ids_a = np.asarray(ids, dtype=np.int64)
     if ids_a.ndim != 1:
@@ -327,17 +337,16 @@ def write_data(
     if n and (ids_a.min() <= 0 or types_a.min() <= 0):
         raise ValueError("ids and types must be positive")
     ntypes = int(types_a.max()) if n else 1
-    cols = [_fmt(ids_a), _fmt(types_a), _fmt(diam), _fmt(dens)]
-    cols += [_fmt(pos[:, k]) for k in range(3)]
+    cols = [ids_a, types_a, diam, dens] + [pos[:, k] for k in range(3)]
     if img is not None:
-        cols += [_fmt(img[:, k]) for k in range(3)]
+        cols += [img[:, k] for k in range(3)]
     title_line = " ".join(title.splitlines()) or "LAMMPS data file"
     with _open_text(path, "wt") as fh:
         fh.write(f"{title_line}\n\n{n} atoms\n{ntypes} atom types\n\n")
         for k, ax in enumerate(_AXES):
             fh.write(f"{float(lo[k])!r} {float(hi[k])!r} {ax}lo {ax}hi\n")
         fh.write("\nAtoms # sphere\n\n")
-        fh.writelines(" ".join(row) + "\n" for row in zip(*cols, strict=True))
+        _write_rows(fh, cols)
         if velocity is not None or angular_velocity is not None:
             zero = np.zeros((n, 3))
             vel = zero if velocity is None else _as("velocity", velocity, (n, 3), np.float64)
@@ -346,10 +355,9 @@ def write_data(
                 if angular_velocity is None
                 else _as("angular_velocity", angular_velocity, (n, 3), np.float64)
             )
-            vcols = [cols[0]] + [_fmt(vel[:, k]) for k in range(3)]
-            vcols += [_fmt(om[:, k]) for k in range(3)]
+            vcols = [ids_a] + [vel[:, k] for k in range(3)] + [om[:, k] for k in range(3)]
             fh.write("\nVelocities\n\n")
-            fh.writelines(" ".join(row) + "\n" for row in zip(*vcols, strict=True))
+            _write_rows(fh, vcols)
 
 
 @dataclass
@@ -436,14 +444,14 @@ def write_dump(
     if len(per) != 3:
         raise ValueError("periodic needs three flags")
     flags = " ".join("pp" if p else "ff" for p in per)
-    cols = [_fmt(ids_a), _fmt(types_a)] + [_fmt(pos[:, k]) for k in range(3)]
-    cols += [_fmt(vel[:, k]) for k in range(3)] + [_fmt(rad)]
+    cols = [ids_a, types_a] + [pos[:, k] for k in range(3)]
+    cols += [vel[:, k] for k in range(3)] + [rad]
     with _open_text(path, "at" if append else "wt") as fh:
         fh.write(f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{n}\n")
         fh.write(f"ITEM: BOX BOUNDS {flags}\n")
         fh.writelines(f"{float(lo[k])!r} {float(hi[k])!r}\n" for k in range(3))
         fh.write("ITEM: ATOMS id type x y z vx vy vz radius\n")
-        fh.writelines(" ".join(row) + "\n" for row in zip(*cols, strict=True))
+        _write_rows(fh, cols)
 
 
 def read_dump(path: PathLike) -> list[DumpFrame]:
