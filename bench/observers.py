@@ -27,12 +27,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from grainflow.runner import _Writers
+from grainflow.scenario import OutputSpec
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from scaling import bed  # noqa: E402  (bench/scaling.py, next to this file)
-
-from grainflow.runner import _Writers  # noqa: E402
-from grainflow.scenario import OutputSpec  # noqa: E402
 
 EVERY = 1000  # steps between frames for the share column
 
@@ -78,8 +78,7 @@ def main() -> None:
             rows.append((name, best(w.write, one, args.repeat)))
             w.close()
     print(
-        f"N={sim.n}, {args.threads} thread(s): one step {step * 1e3:.1f} ms "
-        f"(best of {args.repeat})"
+        f"N={sim.n}, {args.threads} thread(s): one step {step * 1e3:.1f} ms (best of {args.repeat})"
     )
     print(f"| observer | time (s) | in steps | share at one frame per {EVERY} steps |")
     print("| --- | --- | --- | --- |")

@@ -155,6 +155,53 @@ def test_results_identical_for_1_and_2_threads():
     assert out[0][2] == out[1][2]
 
 
+def test_observers_identical_for_1_and_2_threads_and_match_the_arrays():
+    """``observables()`` and ``contacts()`` run per block of 4096 particles in parallel
+    and join the blocks in order: on a bed of three blocks they give the same bits on 1
+    and 2 threads, and they agree with sums over the particle arrays and the snapshot
+    (kinetic energies, contact counts, the virial of the contact forces)."""
+    out = []
+    for threads in (1, 2):
+        sim = Simulation(
+            3, (0, 0, 0), (0.03, 0.03, 0.03), (True, True, False), gravity=(0, 0, -9.81),
+            threads=threads, seed=3,
+        )  # fmt: skip
+        sim.add_material("glass", 2500.0, 1e7, 0.3)
+        sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.7)
+        sim.add_wall([0, 0, 0], [0, 0, 1], "glass")
+        rng = np.random.default_rng(5)
+        a = 0.99e-3
+        g = (np.indices((30, 30, 14)).reshape(3, -1).T + 0.5) * a  # 12,600 spheres
+        sim.add_particles(0.5e-3, g, rng.normal(0, 0.05, g.shape))
+        sim.run_steps(60)
+        assert sim.n > 2 * 4096
+        out.append((sim.observables(), sim.contacts(), sim))
+    (o1, c1, sim), (o2, c2, _) = out
+    for k in o1:
+        np.testing.assert_array_equal(o1[k], o2[k], err_msg=k)
+    for k in c1:
+        np.testing.assert_array_equal(c1[k], c2[k], err_msg=k)
+    m = sim.array("mass")
+    v = sim.array("velocity")
+    assert o1["kinetic_energy"] == pytest.approx(0.5 * np.sum(m * np.sum(v * v, axis=1)), rel=1e-12)
+    pairs = c1["j"] >= 0
+    assert o1["contact_count"] == int(pairs.sum()) > 10_000
+    assert o1["wall_contact_count"] == int((~pairs).sum()) > 0
+    # the contact part of the stress: branch (x) force over the snapshot's pairs (no
+    # bridges here, so every stored force is a contact's), and for the floor contacts
+    # the branch R n from the centre to the wall; the kinetic part is the rest
+    f = c1["force_normal"] + c1["force_tangential"]
+    branch = c1["branch"].copy()
+    radius = sim.array("radius")[c1["i"][~pairs] - 1]  # ids 1..N in array order
+    branch[~pairs] = c1["normal"][~pairs] * radius[:, None]
+    virial = np.einsum("ka,kb->ab", branch, f)
+    vol = 0.03**3
+    vm = np.sum(m[:, None] * v, axis=0) / m.sum()
+    dv = v - vm
+    kinetic = np.einsum("k,ka,kb->ab", m, dv, dv)
+    np.testing.assert_allclose(np.array(o1["stress"]) * vol, virial + kinetic, rtol=1e-9)
+
+
 def test_a_forced_list_build_carries_the_contacts_over():
     """``rebuild_now`` (a list build at an arbitrary step, a diagnostic for timing the
     build) re-sorts the particles and carries every contact's history over: the
