@@ -13,9 +13,12 @@ is a new step that the writers store):
   LAMMPS dump).
 
 Each cost is printed in seconds and in steps of the same bed, with the share of a run
-that writes one frame every 1000 steps.
+that writes one frame every 1000 steps. The frames go to a temporary folder under
+``--dir`` (default: the system's temporary folder). A frame with contacts writes about
+0.4 GB at 1e6 particles, so on a disk the frame times include the disk's; a folder in
+memory (``--dir /dev/shm`` on Linux) leaves the writers' own work.
 
-    python bench/observers.py [--n 1000000] [--threads 1] [--repeat 3]
+    python bench/observers.py [--n 1000000] [--threads 1] [--repeat 3] [--dir PATH]
 """
 
 from __future__ import annotations
@@ -53,6 +56,9 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1_000_000)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--dir", default=None, help="where the frames are written (a temp folder in it)"
+    )
     args = ap.parse_args()
     sim = bed(args.n, args.threads)
     sim.prepare()
@@ -72,7 +78,7 @@ def main() -> None:
         ),
     }
     for name, spec in settings.items():
-        with tempfile.TemporaryDirectory() as tmp:
+        with tempfile.TemporaryDirectory(dir=args.dir) as tmp:
             w = _Writers(sim, Path(tmp), spec, append=False)
             w.write()  # creates the files and datasets
             rows.append((name, best(w.write, one, args.repeat)))

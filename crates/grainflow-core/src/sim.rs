@@ -44,6 +44,9 @@ pub struct NewParticles {
     pub id: Option<Vec<u64>>,
 }
 
+/// A slot order by id with the (list build count, particle count) it was made for.
+type IdOrder = (u64, usize, std::sync::Arc<Vec<usize>>);
+
 /// The soft-sphere DEM engine.
 #[derive(Serialize, Deserialize)]
 pub struct Engine {
@@ -86,6 +89,11 @@ pub struct Engine {
     /// True once dt, lists and forces are set up.
     pub prepared: bool,
     next_id: u64,
+    /// The slot order by id of the last [`Engine::order_by_id`], with the list build
+    /// count and particle count it was made for (slots are permuted only by a build or
+    /// an addition).
+    #[serde(skip)]
+    id_order: std::sync::Mutex<Option<IdOrder>>,
     #[serde(skip)]
     pub(crate) pool: Option<rayon::ThreadPool>,
     /// Wall-clock seconds spent per phase since construction or restore (not part of
@@ -283,6 +291,7 @@ impl Engine {
             frac_scale: 0.0,
             prepared: false,
             next_id: 1, // ids start at 1, as in LAMMPS data files
+            id_order: Default::default(),
             pool: None,
             timers: [0.0; 6],
             row_couple: Vec::new(),
@@ -525,10 +534,40 @@ impl Engine {
     }
 
     /// Slot indices ordered by particle id (the order arrays are shown to users).
-    pub fn order_by_id(&self) -> Vec<usize> {
-        let mut o: Vec<usize> = (0..self.particles.len()).collect();
-        o.sort_unstable_by_key(|&k| self.particles.id[k]);
+    ///
+    /// Kept between calls while the slots stay where they are (no list build, no
+    /// particle added), so the arrays of one output frame share one sort; a kept order
+    /// is checked (ids ascending) before it is used again.
+    pub fn order_by_id(&self) -> std::sync::Arc<Vec<usize>> {
+        let id = &self.particles.id;
+        let key = (self.nlist.builds, id.len());
+        let mut cache = self.id_order.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((b, n, o)) = cache.as_ref() {
+            if (*b, *n) == key && o.windows(2).all(|w| id[w[0]] < id[w[1]]) {
+                return o.clone();
+            }
+        }
+        let mut o: Vec<usize> = (0..id.len()).collect();
+        o.sort_unstable_by_key(|&k| id[k]);
+        let o = std::sync::Arc::new(o);
+        *cache = Some((key.0, key.1, o.clone()));
         o
+    }
+
+    /// [`Engine::wrapped_positions`] in id order ([`Engine::order_by_id`]), without
+    /// the copy of every slot first.
+    pub fn wrapped_positions_by_id(&self) -> (Vec<V3>, Vec<[i32; 3]>) {
+        let p = &self.particles;
+        let o = self.order_by_id();
+        let mut x = Vec::with_capacity(o.len());
+        let mut img = Vec::with_capacity(o.len());
+        for &k in o.iter() {
+            let (mut a, mut b) = (p.pos[k], p.image[k]);
+            self.domain.wrap(&mut a, &mut b);
+            x.push(a);
+            img.push(b);
+        }
+        (x, img)
     }
 
     fn law(&self, a: u32, b: u32) -> &PairLaw {

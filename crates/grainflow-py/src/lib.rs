@@ -246,7 +246,7 @@ impl Engine {
         let pick3 = |v: &Vec<[f64; 3]>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
         let pick = |v: &Vec<f64>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
         Ok(match name {
-            "position" => vecs(py, pick3(&self.inner.wrapped_positions().0))
+            "position" => vecs(py, self.inner.wrapped_positions_by_id().0)
                 .into_any()
                 .unbind(),
             "velocity" => vecs(py, pick3(&p.vel)).into_any().unbind(),
@@ -278,8 +278,8 @@ impl Engine {
                 .into_any()
                 .unbind(),
             "image" => {
-                let img = self.inner.wrapped_positions().1;
-                let flat: Vec<i32> = o.iter().flat_map(|&k| img[k]).collect();
+                let img = self.inner.wrapped_positions_by_id().1;
+                let flat: Vec<i32> = img.into_iter().flatten().collect();
                 flat.into_pyarray_bound(py)
                     .reshape([o.len(), 3])?
                     .into_any()
