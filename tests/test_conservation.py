@@ -202,6 +202,28 @@ def test_observers_identical_for_1_and_2_threads_and_match_the_arrays():
     np.testing.assert_allclose(np.array(o1["stress"]) * vol, virial + kinetic, rtol=1e-9)
 
 
+def test_arrays_in_id_order_survive_list_builds_and_additions():
+    """The arrays come in id order through a slot order kept between calls: a list
+    build permutes the slots (the same values must come back, in the same order), and
+    an added particle appears at its id."""
+    sim = settling_bed(1)
+    sim.run_steps(200)
+    names = ("id", "position", "velocity", "radius", "image")
+    before = {k: sim.array(k) for k in names}
+    sim.array("position")  # a second read, through the kept order
+    sim.engine.rebuild_now()
+    after = {k: sim.array(k) for k in names}
+    for k in names:
+        np.testing.assert_array_equal(after[k], before[k], err_msg=k)
+    assert np.all(np.diff(after["id"]) > 0)
+    sim.add_particles(0.5e-3, [[0.01, 0.01, 0.025]], ids=[5000])
+    x = sim.array("position")
+    got = sim.array("id")
+    assert got[-1] == 5000 and len(got) == len(before["id"]) + 1
+    np.testing.assert_array_equal(x[-1], [0.01, 0.01, 0.025])
+    np.testing.assert_array_equal(x[:-1], before["position"])
+
+
 def test_a_forced_list_build_carries_the_contacts_over():
     """``rebuild_now`` (a list build at an arbitrary step, a diagnostic for timing the
     build) re-sorts the particles and carries every contact's history over: the
