@@ -24,8 +24,16 @@ impl Column<'_> {
     }
 }
 
-/// Rows per block of [`format_rows`].
-const ROWS: usize = 8192;
+/// Rows per block of [`format_rows`]. A block's buffer is sized for the longest text
+/// (25 bytes per value with its separator), so it never grows, and stays under the
+/// 1 MiB from which the allocator keeps freed blocks for reuse (`mem::HugeAlloc`):
+/// a dump of 1e6 particles in blocks of 8192 rows freed about 120 blocks of 1.8 MB,
+/// which pushed the contact snapshot's blocks out of that cache.
+const ROWS: usize = 2048;
+
+/// The longest text of one value with its separator: an `i64` takes at most 20 bytes,
+/// a float at most 24 (`-1.2345678901234567e-308`).
+const MAX_VALUE: usize = 25;
 
 /// The rows of `cols` as text: the values of a row separated by one space, each row
 /// ending in a newline. Every column must have the same length. A float that is not
@@ -59,7 +67,8 @@ pub fn format_blocks(cols: &[Column<'_>]) -> Result<Vec<Vec<u8>>> {
         .into_par_iter()
         .map(|b| {
             let rows = b * ROWS..((b + 1) * ROWS).min(n);
-            let mut out = Vec::with_capacity(rows.len() * cols.len() * 12);
+            let rows_len = rows.len();
+            let mut out = Vec::with_capacity(rows.len() * cols.len() * MAX_VALUE);
             let (mut ib, mut fb) = (itoa::Buffer::new(), zmij::Buffer::new());
             for i in rows {
                 for (k, c) in cols.iter().enumerate() {
@@ -85,6 +94,7 @@ pub fn format_blocks(cols: &[Column<'_>]) -> Result<Vec<Vec<u8>>> {
                 }
                 out.push(b'\n');
             }
+            debug_assert!(out.len() <= rows_len * cols.len() * MAX_VALUE);
             out
         })
         .collect();
