@@ -24,12 +24,12 @@ impl Column<'_> {
     }
 }
 
-/// Rows per block of [`format_rows`]. A block's buffer is sized for the longest text
-/// (25 bytes per value with its separator), so it never grows, and stays under the
-/// 1 MiB from which the allocator keeps freed blocks for reuse (`mem::HugeAlloc`):
-/// a dump of 1e6 particles in blocks of 8192 rows freed about 120 blocks of 1.8 MB,
-/// which pushed the contact snapshot's blocks out of that cache.
-const ROWS: usize = 2048;
+/// Bytes of one block's buffer in [`format_rows`] at most: the buffer is sized for the
+/// longest text of its rows ([`MAX_VALUE`] per value), so it never grows, and stays
+/// under the 1 MiB from which the allocator keeps freed blocks for reuse
+/// (`mem::HugeAlloc`). A dump of 1e6 particles in blocks of 1.8 MB freed about 120 of
+/// them, which pushed the contact snapshot's blocks out of that cache.
+const BLOCK_BYTES: usize = 512 << 10;
 
 /// The longest text of one value with its separator: an `i64` takes at most 20 bytes,
 /// a float at most 24 (`-1.2345678901234567e-308`).
@@ -63,10 +63,11 @@ pub fn format_blocks(cols: &[Column<'_>]) -> Result<Vec<Vec<u8>>> {
     if cols.is_empty() {
         return Ok(Vec::new());
     }
-    let blocks = (0..n.div_ceil(ROWS))
+    let per = (BLOCK_BYTES / (cols.len() * MAX_VALUE)).max(1);
+    let blocks = (0..n.div_ceil(per))
         .into_par_iter()
         .map(|b| {
-            let rows = b * ROWS..((b + 1) * ROWS).min(n);
+            let rows = b * per..((b + 1) * per).min(n);
             let rows_len = rows.len();
             let mut out = Vec::with_capacity(rows.len() * cols.len() * MAX_VALUE);
             let (mut ib, mut fb) = (itoa::Buffer::new(), zmij::Buffer::new());
