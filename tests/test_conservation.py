@@ -224,6 +224,41 @@ def test_arrays_in_id_order_survive_list_builds_and_additions():
     np.testing.assert_array_equal(x[:-1], before["position"])
 
 
+def test_a_progress_bar_cuts_the_run_into_pieces_without_changing_it():
+    """With ``progress`` the run goes to the engine in pieces of at most 1 %, so the bar
+    moves between callbacks; the callbacks come at the same steps and the bed ends with
+    the same bits."""
+
+    class Counting:
+        def __init__(self, engine: object) -> None:
+            self.engine = engine
+            self.calls: list[int] = []
+
+        def run_steps(self, n: int) -> None:
+            self.calls.append(n)
+            self.engine.run_steps(n)  # type: ignore[attr-defined]
+
+        def __getattr__(self, name: str) -> object:
+            return getattr(self.engine, name)
+
+    out = []
+    for progress in (False, True):
+        sim = settling_bed(1)
+        sim.prepare()
+        counting = Counting(sim._engine)
+        sim._engine = counting
+        seen: list[int] = []
+        sim.run(450 * sim.dt, every=200 * sim.dt, callback=lambda s: seen.append(s.step),
+                progress=progress)  # fmt: skip
+        out.append((seen, counting.calls, snapshot(sim)))
+    (seen0, calls0, snap0), (seen1, calls1, snap1) = out
+    assert seen0 == seen1 == [200, 450]
+    assert calls0 == [200, 250]
+    assert len(calls1) >= 100 and max(calls1) <= 4 and sum(calls1) == 450
+    for k in snap0:
+        np.testing.assert_array_equal(snap0[k], snap1[k], err_msg=k)
+
+
 def test_a_forced_list_build_carries_the_contacts_over():
     """``rebuild_now`` (a list build at an arbitrary step, a diagnostic for timing the
     build) re-sorts the particles and carries every contact's history over: the

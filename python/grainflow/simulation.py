@@ -687,22 +687,29 @@ class Simulation:
             return max(target, done + 1)
 
         bar = None
+        # with a bar, the run goes in pieces of at most 1 % (a run gives the same bits
+        # however it is cut into calls), so the bar moves between callbacks
+        piece = total
         if progress:
             from tqdm import tqdm
 
             bar = tqdm(total=total, unit="step", dynamic_ncols=True, smoothing=0.1)
+            piece = max(total // 100, 1)
         done = 0
         t0 = _time.perf_counter()
         try:
             while done < total:
-                n = next_stop(done) - done
+                stop = next_stop(done)
+                n = min(stop, done + piece) - done
                 self.engine.run_steps(n)
                 done += n
-                frame += 1
                 if bar is not None:
                     el = _time.perf_counter() - t0
                     bar.set_postfix_str(f"t={self.time:.4g} s, {done / max(el, 1e-9):.0f} steps/s")
                     bar.update(n)
+                if done < stop:
+                    continue
+                frame += 1
                 if callback is not None and callback(self):
                     break
         finally:
