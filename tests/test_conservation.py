@@ -248,8 +248,11 @@ def test_a_progress_bar_cuts_the_run_into_pieces_without_changing_it():
         counting = Counting(sim._engine)
         sim._engine = counting
         seen: list[int] = []
-        sim.run(450 * sim.dt, every=200 * sim.dt, callback=lambda s: seen.append(s.step),
-                progress=progress)  # fmt: skip
+
+        def record(s: Simulation, seen: list[int] = seen) -> None:
+            seen.append(s.step)
+
+        sim.run(450 * sim.dt, every=200 * sim.dt, callback=record, progress=progress)
         out.append((seen, counting.calls, snapshot(sim)))
     (seen0, calls0, snap0), (seen1, calls1, snap1) = out
     assert seen0 == seen1 == [200, 450]
