@@ -44,9 +44,6 @@ pub struct NewParticles {
     pub id: Option<Vec<u64>>,
 }
 
-/// A slot order by id with the (list build count, particle count) it was made for.
-type IdOrder = (u64, usize, std::sync::Arc<Vec<usize>>);
-
 /// The soft-sphere DEM engine.
 #[derive(Serialize, Deserialize)]
 pub struct Engine {
@@ -89,11 +86,10 @@ pub struct Engine {
     /// True once dt, lists and forces are set up.
     pub prepared: bool,
     next_id: u64,
-    /// The slot order by id of the last [`Engine::order_by_id`], with the list build
-    /// count and particle count it was made for (slots are permuted only by a build or
-    /// an addition).
+    /// The slot order by id of the last [`Engine::order_by_id`] (slots are permuted
+    /// only by a list build or an addition).
     #[serde(skip)]
-    id_order: std::sync::Mutex<Option<IdOrder>>,
+    id_order: std::sync::Mutex<std::sync::Arc<Vec<usize>>>,
     #[serde(skip)]
     pub(crate) pool: Option<rayon::ThreadPool>,
     /// Wall-clock seconds spent per phase since construction or restore (not part of
@@ -467,17 +463,20 @@ impl Engine {
         Ok(ids)
     }
 
-    /// Positions wrapped into the box and their image counters, per slot. (The state
+    /// Positions wrapped into the box and their image counters, of the slots in
+    /// `order` (for the arrays shown to users, [`Engine::order_by_id`]). (The state
     /// wraps only at list rebuilds; between them a particle may sit up to half the skin
     /// outside the box.)
-    pub fn wrapped_positions(&self) -> (Vec<V3>, Vec<[i32; 3]>) {
+    pub fn wrapped_positions(&self, order: &[usize]) -> (Vec<V3>, Vec<[i32; 3]>) {
         let p = &self.particles;
-        let mut x = p.pos.clone();
-        let mut img = p.image.clone();
-        for (a, b) in x.iter_mut().zip(img.iter_mut()) {
-            self.domain.wrap(a, b);
-        }
-        (x, img)
+        order
+            .iter()
+            .map(|&k| {
+                let (mut a, mut b) = (p.pos[k], p.image[k]);
+                self.domain.wrap(&mut a, &mut b);
+                (a, b)
+            })
+            .unzip()
     }
 
     /// Bytes held by the engine's arrays (particles, neighbour list with contact
@@ -536,38 +535,19 @@ impl Engine {
     /// Slot indices ordered by particle id (the order arrays are shown to users).
     ///
     /// Kept between calls while the slots stay where they are (no list build, no
-    /// particle added), so the arrays of one output frame share one sort; a kept order
-    /// is checked (ids ascending) before it is used again.
+    /// particle added), so the arrays of one output frame share one sort. A kept order
+    /// is used again only if it still has one entry per slot and reads the ids in
+    /// ascending order: ids are unique, so that makes it the order by id (an O(N) check
+    /// against the sort's O(N log N)).
     pub fn order_by_id(&self) -> std::sync::Arc<Vec<usize>> {
         let id = &self.particles.id;
-        let key = (self.nlist.builds, id.len());
-        let mut cache = self.id_order.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((b, n, o)) = cache.as_ref() {
-            if (*b, *n) == key && o.windows(2).all(|w| id[w[0]] < id[w[1]]) {
-                return o.clone();
-            }
+        let mut kept = self.id_order.lock().unwrap_or_else(|e| e.into_inner());
+        if kept.len() != id.len() || !kept.windows(2).all(|w| id[w[0]] < id[w[1]]) {
+            let mut o: Vec<usize> = (0..id.len()).collect();
+            o.sort_unstable_by_key(|&k| id[k]);
+            *kept = std::sync::Arc::new(o);
         }
-        let mut o: Vec<usize> = (0..id.len()).collect();
-        o.sort_unstable_by_key(|&k| id[k]);
-        let o = std::sync::Arc::new(o);
-        *cache = Some((key.0, key.1, o.clone()));
-        o
-    }
-
-    /// [`Engine::wrapped_positions`] in id order ([`Engine::order_by_id`]), without
-    /// the copy of every slot first.
-    pub fn wrapped_positions_by_id(&self) -> (Vec<V3>, Vec<[i32; 3]>) {
-        let p = &self.particles;
-        let o = self.order_by_id();
-        let mut x = Vec::with_capacity(o.len());
-        let mut img = Vec::with_capacity(o.len());
-        for &k in o.iter() {
-            let (mut a, mut b) = (p.pos[k], p.image[k]);
-            self.domain.wrap(&mut a, &mut b);
-            x.push(a);
-            img.push(b);
-        }
-        (x, img)
+        kept.clone()
     }
 
     fn law(&self, a: u32, b: u32) -> &PairLaw {

@@ -35,21 +35,12 @@ const BLOCK_BYTES: usize = 512 << 10;
 /// a float at most 24 (`-1.2345678901234567e-308`).
 const MAX_VALUE: usize = 25;
 
-/// The rows of `cols` as text: the values of a row separated by one space, each row
-/// ending in a newline. Every column must have the same length. A float that is not
-/// finite is written `nan`, `inf` or `-inf` (as Python writes it).
-pub fn format_rows(cols: &[Column<'_>]) -> Result<Vec<u8>> {
-    let blocks = format_blocks(cols)?;
-    let mut out = Vec::with_capacity(blocks.iter().map(Vec::len).sum());
-    for b in &blocks {
-        out.extend_from_slice(b);
-    }
-    Ok(out)
-}
-
-/// The text of [`format_rows`] in consecutive pieces (blocks of rows), for a caller
-/// that copies them into its own buffer: no second buffer of the whole text.
-pub fn format_blocks(cols: &[Column<'_>]) -> Result<Vec<Vec<u8>>> {
+/// The rows of `cols` as text, in consecutive pieces (blocks of rows, for a caller to
+/// copy into its own buffer or file: no buffer of the whole text here): the values of a
+/// row separated by one space, each row ending in a newline. Every column must have the
+/// same length. A float that is not finite is written `nan`, `inf` or `-inf` (as
+/// Python writes it).
+pub fn format_rows(cols: &[Column<'_>]) -> Result<Vec<Vec<u8>>> {
     let n = cols.first().map_or(0, Column::len);
     for (k, c) in cols.iter().enumerate() {
         if c.len() != n {
@@ -121,7 +112,9 @@ mod tests {
             ])
             .collect();
         let ids: Vec<i64> = (0..xs.len() as i64).map(|k| k * 7 - 3).collect();
-        let text = format_rows(&[Column::Int(&ids), Column::Float(&xs)]).unwrap();
+        let text = format_rows(&[Column::Int(&ids), Column::Float(&xs)])
+            .unwrap()
+            .concat();
         let text = String::from_utf8(text).unwrap();
         let mut n = 0;
         for (k, line) in text.lines().enumerate() {
@@ -139,7 +132,7 @@ mod tests {
     #[test]
     fn non_finite_values_are_written_as_python_does() {
         let v = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
-        let text = format_rows(&[Column::Float(&v)]).unwrap();
+        let text = format_rows(&[Column::Float(&v)]).unwrap().concat();
         assert_eq!(text, b"nan\ninf\n-inf\n");
     }
 

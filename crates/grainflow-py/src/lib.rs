@@ -246,7 +246,7 @@ impl Engine {
         let pick3 = |v: &Vec<[f64; 3]>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
         let pick = |v: &Vec<f64>| o.iter().map(|&k| v[k]).collect::<Vec<_>>();
         Ok(match name {
-            "position" => vecs(py, self.inner.wrapped_positions_by_id().0)
+            "position" => vecs(py, self.inner.wrapped_positions(&o).0)
                 .into_any()
                 .unbind(),
             "velocity" => vecs(py, pick3(&p.vel)).into_any().unbind(),
@@ -278,7 +278,7 @@ impl Engine {
                 .into_any()
                 .unbind(),
             "image" => {
-                let img = self.inner.wrapped_positions_by_id().1;
+                let img = self.inner.wrapped_positions(&o).1;
                 let flat: Vec<i32> = img.into_iter().flatten().collect();
                 flat.into_pyarray_bound(py)
                     .reshape([o.len(), 3])?
@@ -372,7 +372,7 @@ fn format_rows<'py>(
         });
     }
     let blocks = py
-        .allow_threads(|| grainflow_core::text::format_blocks(&cols))
+        .allow_threads(|| grainflow_core::text::format_rows(&cols))
         .map_err(err)?;
     // copied straight into the bytes object (no buffer of the whole text on this side)
     let total = blocks.iter().map(Vec::len).sum();
