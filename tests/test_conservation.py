@@ -155,6 +155,48 @@ def test_results_identical_for_1_and_2_threads():
     assert out[0][2] == out[1][2]
 
 
+_FORKED: Simulation | None = None
+
+
+def _continue_in_child(tmp: str) -> tuple[dict[str, np.ndarray], float]:
+    """In a forked worker: 200 more steps of the parent's simulation, and a LAMMPS data
+    file (written by the core's row formatter on its own thread pool)."""
+    sim = _FORKED
+    assert sim is not None
+    sim.run_steps(200)
+    sim.write_lammps_data(f"{tmp}/child.data")
+    return snapshot(sim), sim.observables()["elastic_energy"]
+
+
+@pytest.mark.skipif(
+    "fork" not in __import__("multiprocessing").get_all_start_methods(), reason="no fork"
+)
+def test_a_run_continues_in_forked_workers_with_the_same_bits(tmp_path):
+    """A simulation that has run (thread pools started) and written a file is handed
+    to ``multiprocessing`` workers by fork, as a parameter sweep on Linux does. The
+    workers used to wait forever for the parent's worker threads, which a fork does
+    not copy; now each builds its own, and continues with the bits the parent gets."""
+    import multiprocessing as mp
+
+    global _FORKED
+    sim = settling_bed(2)
+    sim.run_steps(300)
+    sim.write_lammps_data(tmp_path / "parent.data")
+    _FORKED = sim
+    try:
+        with mp.get_context("fork").Pool(2) as workers:
+            got = workers.map_async(_continue_in_child, [str(tmp_path)] * 2).get(timeout=120)
+    finally:
+        _FORKED = None
+    sim.run_steps(200)
+    want = snapshot(sim)
+    for snap, elastic in got:
+        for k in want:
+            np.testing.assert_array_equal(snap[k], want[k], err_msg=k)
+        assert elastic == sim.observables()["elastic_energy"]
+    assert (tmp_path / "child.data").read_bytes().count(b"\n") > sim.n
+
+
 def test_observers_identical_for_1_and_2_threads_and_match_the_arrays():
     """``observables()`` and ``contacts()`` run per block of 4096 particles in parallel
     and join the blocks in order: on a bed of three blocks they give the same bits on 1

@@ -22,6 +22,7 @@ pub mod neighbor;
 pub mod observe;
 #[cfg(target_arch = "x86_64")]
 mod pair_lanes;
+pub mod pool;
 pub mod sim;
 pub mod state;
 pub mod text;

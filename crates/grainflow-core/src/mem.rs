@@ -93,6 +93,8 @@ static REUSE: std::sync::Mutex<Reuse> = std::sync::Mutex::new(Reuse {
 
 impl Reuse {
     fn lock() -> std::sync::MutexGuard<'static, Reuse> {
+        #[cfg(target_os = "linux")]
+        fork_guard::register();
         REUSE.lock().unwrap_or_else(|e| e.into_inner())
     }
 
@@ -135,6 +137,41 @@ impl Reuse {
         self.len -= 1;
         self.kept -= b.0;
         b
+    }
+}
+
+/// The reuse cache across `fork`: a child copies only the forking thread, so a lock
+/// that another thread held at that moment would stay held in the child, and its first
+/// large allocation would wait forever. The forking thread takes the lock before the
+/// fork (`pthread_atfork`) and parent and child release it after, so the child starts
+/// with the cache consistent and unlocked.
+#[cfg(target_os = "linux")]
+mod fork_guard {
+    use super::{Reuse, REUSE};
+    use std::cell::RefCell;
+    use std::sync::MutexGuard;
+
+    thread_local! {
+        static HELD: RefCell<Option<MutexGuard<'static, Reuse>>> = const { RefCell::new(None) };
+    }
+
+    extern "C" fn prepare() {
+        let g = REUSE.lock().unwrap_or_else(|e| e.into_inner());
+        HELD.with(|h| *h.borrow_mut() = Some(g));
+    }
+
+    extern "C" fn release() {
+        HELD.with(|h| drop(h.borrow_mut().take()));
+    }
+
+    /// Install the handlers (once per process; a child inherits them).
+    pub(super) fn register() {
+        static ONCE: std::sync::Once = std::sync::Once::new();
+        // SAFETY: the handlers only lock and unlock the cache's mutex, on the thread
+        // that forks (and in the child, its copy of it).
+        ONCE.call_once(|| unsafe {
+            libc::pthread_atfork(Some(prepare), Some(release), Some(release));
+        });
     }
 }
 
@@ -259,6 +296,45 @@ mod tests {
             assert!(!r.is_null());
             a.dealloc(r, s);
         }
+    }
+
+    /// A fork while another thread holds the reuse cache's lock leaves the child a
+    /// working allocator: the fork waits for the lock, and the child's large
+    /// allocations go through (an alarm kills the child if they wait forever, as
+    /// they did before the fork handlers).
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_fork_during_a_large_allocation_leaves_the_child_a_working_cache() {
+        use std::alloc::{GlobalAlloc, Layout};
+        let _ = HugeAlloc::reuse_bytes(); // the handlers are in place from here on
+        let (tx, rx) = std::sync::mpsc::channel();
+        let holder = std::thread::spawn(move || {
+            let g = Reuse::lock();
+            tx.send(()).unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(300));
+            drop(g);
+        });
+        rx.recv().unwrap();
+        // SAFETY: the child only allocates and frees a large block, then `_exit`s.
+        unsafe {
+            let child = libc::fork();
+            assert!(child >= 0, "fork failed");
+            if child == 0 {
+                libc::alarm(10);
+                let l = Layout::from_size_align(8 << 20, 8).unwrap();
+                let p = HugeAlloc.alloc(l);
+                let ok = !p.is_null();
+                HugeAlloc.dealloc(p, l);
+                libc::_exit(if ok { 0 } else { 3 });
+            }
+            let mut status = 0;
+            assert_eq!(libc::waitpid(child, &mut status, 0), child);
+            assert!(
+                libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+                "the child's large allocation did not go through (status {status:#x})"
+            );
+        }
+        holder.join().unwrap();
     }
 
     /// Size classes: whole pages, at most 1/16 above the request from 32 pages on, and

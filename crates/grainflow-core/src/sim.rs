@@ -91,7 +91,7 @@ pub struct Engine {
     #[serde(skip)]
     id_order: std::sync::Mutex<std::sync::Arc<Vec<usize>>>,
     #[serde(skip)]
-    pub(crate) pool: Option<rayon::ThreadPool>,
+    pub(crate) pool: Option<crate::pool::Pool>,
     /// Wall-clock seconds spent per phase since construction or restore (not part of
     /// the state): [kick+drift, rebuild check, rebuild, pair forces, gather+walls, kick].
     #[serde(skip)]
@@ -305,9 +305,7 @@ impl Engine {
 
     /// Set the number of worker threads (0 = all cores). Results do not depend on it.
     pub fn set_threads(&mut self, threads: usize) -> Result<()> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
+        let pool = crate::pool::Pool::new(threads)
             .map_err(|e| Error::invalid("threads", threads, e.to_string()))?;
         self.config.threads = threads;
         self.pool = Some(pool);

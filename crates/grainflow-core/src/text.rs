@@ -55,41 +55,45 @@ pub fn format_rows(cols: &[Column<'_>]) -> Result<Vec<Vec<u8>>> {
         return Ok(Vec::new());
     }
     let per = (BLOCK_BYTES / (cols.len() * MAX_VALUE)).max(1);
-    let blocks = (0..n.div_ceil(per))
-        .into_par_iter()
-        .map(|b| {
-            let rows = b * per..((b + 1) * per).min(n);
-            let rows_len = rows.len();
-            let mut out = Vec::with_capacity(rows.len() * cols.len() * MAX_VALUE);
-            let (mut ib, mut fb) = (itoa::Buffer::new(), zmij::Buffer::new());
-            for i in rows {
-                for (k, c) in cols.iter().enumerate() {
-                    if k > 0 {
-                        out.push(b' ');
-                    }
-                    match c {
-                        Column::Int(v) => out.extend_from_slice(ib.format(v[i]).as_bytes()),
-                        Column::Float(v) => {
-                            let x = v[i];
-                            let s = if x.is_finite() {
-                                fb.format_finite(x)
-                            } else if x.is_nan() {
-                                "nan"
-                            } else if x > 0.0 {
-                                "inf"
-                            } else {
-                                "-inf"
-                            };
-                            out.extend_from_slice(s.as_bytes());
+    // on the process-wide pool, which (unlike rayon's global one) also runs in a
+    // forked child
+    let blocks = crate::pool::shared().install(|| {
+        (0..n.div_ceil(per))
+            .into_par_iter()
+            .map(|b| {
+                let rows = b * per..((b + 1) * per).min(n);
+                let rows_len = rows.len();
+                let mut out = Vec::with_capacity(rows.len() * cols.len() * MAX_VALUE);
+                let (mut ib, mut fb) = (itoa::Buffer::new(), zmij::Buffer::new());
+                for i in rows {
+                    for (k, c) in cols.iter().enumerate() {
+                        if k > 0 {
+                            out.push(b' ');
+                        }
+                        match c {
+                            Column::Int(v) => out.extend_from_slice(ib.format(v[i]).as_bytes()),
+                            Column::Float(v) => {
+                                let x = v[i];
+                                let s = if x.is_finite() {
+                                    fb.format_finite(x)
+                                } else if x.is_nan() {
+                                    "nan"
+                                } else if x > 0.0 {
+                                    "inf"
+                                } else {
+                                    "-inf"
+                                };
+                                out.extend_from_slice(s.as_bytes());
+                            }
                         }
                     }
+                    out.push(b'\n');
                 }
-                out.push(b'\n');
-            }
-            debug_assert!(out.len() <= rows_len * cols.len() * MAX_VALUE);
-            out
-        })
-        .collect();
+                debug_assert!(out.len() <= rows_len * cols.len() * MAX_VALUE);
+                out
+            })
+            .collect()
+    });
     Ok(blocks)
 }
 
