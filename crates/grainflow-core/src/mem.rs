@@ -48,7 +48,9 @@ pub static HUGE_PAGES: std::sync::atomic::AtomicBool = std::sync::atomic::Atomic
 /// arrays (about 550 MB on a bed of 1e6 particles) and then frees the old ones, and
 /// memory fresh from the system has to be faulted in and zeroed page by page (on this
 /// project's virtual machine the first build after the set-up cost 1200 ns per particle
-/// at 1e6 particles, later ones 350 to 420 ns).
+/// at 1e6 particles, later ones 350 to 420 ns). While kept, a block is advised as free
+/// to reclaim (`MADV_FREE`, see [`advise_lazy_free`]), so the kernel can take it back
+/// when short of memory.
 pub struct HugeAlloc;
 
 /// Allocations from this size on go to whole huge pages.
@@ -232,6 +234,8 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
     unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
         match Self::big(layout) {
             Some(l) => {
+                // before the block can be handed out again (under the lock below)
+                advise_lazy_free(ptr, l.size());
                 let mut out = [(0usize, 0usize); SLOTS + 1];
                 let n = {
                     let mut r = Reuse::lock();
@@ -247,6 +251,27 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
         }
     }
 }
+
+/// `madvise(MADV_FREE)` on a freed large block (2 MiB-aligned, whole pages): the kernel
+/// may take its pages back whenever it is short of memory, and until then they stay in
+/// place, so a block reused soon after (the next list build's) is not faulted in again.
+/// The reuse cache holds up to as many bytes as are in use (the previous build's
+/// arrays): without this advice they would stay resident between builds, about half of
+/// the process's memory on a large bed. The contents of a freed block are dead; a
+/// reused block is zeroed by `alloc_zeroed` where zeros are asked for, and a page the
+/// kernel took back reads as zeros. Off with [`LAZY_FREE`] false (for comparisons).
+unsafe fn advise_lazy_free(p: *mut u8, bytes: usize) {
+    #[cfg(target_os = "linux")]
+    if LAZY_FREE.load(std::sync::atomic::Ordering::Relaxed) {
+        libc::madvise(p as *mut libc::c_void, bytes, libc::MADV_FREE);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (p, bytes);
+}
+
+/// Whether freed large blocks are advised as free to reclaim (see [`HugeAlloc`]):
+/// process-wide, for comparisons.
+pub static LAZY_FREE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
 
 /// `madvise(MADV_HUGEPAGE)` on a fresh 2 MiB-aligned block (no collapse: the pages are
 /// backed by huge pages as they are first touched).
@@ -335,6 +360,49 @@ mod tests {
             );
         }
         holder.join().unwrap();
+    }
+
+    /// A freed large block that the cache keeps is left to the kernel to take back
+    /// (`LazyFree` in `/proc/self/smaps_rollup` grows by its size) until it is handed
+    /// out again; its reuse then works as before (zeroed where asked).
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn kept_blocks_are_free_to_reclaim() {
+        use std::alloc::{GlobalAlloc, Layout};
+        let lazy = || -> Option<usize> {
+            let s = std::fs::read_to_string("/proc/self/smaps_rollup").ok()?;
+            let l = s.lines().find(|l| l.starts_with("LazyFree:"))?;
+            l.split_whitespace()
+                .nth(1)?
+                .parse::<usize>()
+                .ok()
+                .map(|kb| kb << 10)
+        };
+        let Some(before) = lazy() else {
+            return; // a kernel without the figure: nothing to read
+        };
+        let a = HugeAlloc;
+        unsafe {
+            // a class no other test uses, and a block in use so that it is kept
+            let hold = Layout::from_size_align(200 << 20, 8).unwrap();
+            let h = a.alloc(hold);
+            let l = Layout::from_size_align(77 << 20, 8).unwrap();
+            let p = a.alloc(l);
+            for k in (0..l.size()).step_by(4096) {
+                p.add(k).write(1);
+            }
+            a.dealloc(p, l);
+            let after = lazy().unwrap();
+            assert!(
+                after >= before + (70 << 20),
+                "LazyFree {before} -> {after} B after freeing a 77 MiB block"
+            );
+            let q = a.alloc_zeroed(l);
+            assert_eq!(q, p);
+            assert!((0..l.size()).step_by(4096).all(|k| *q.add(k) == 0));
+            a.dealloc(q, l);
+            a.dealloc(h, hold);
+        }
     }
 
     /// Size classes: whole pages, at most 1/16 above the request from 32 pages on, and
