@@ -25,6 +25,7 @@ that the rotational part is reported too.
 from __future__ import annotations
 
 import gzip
+import json
 import os
 import re
 import shutil
@@ -298,6 +299,28 @@ def peer_command(
     return argv
 
 
+# Starts the command and writes its peak resident memory (wait4) to the file named by
+# the first argument. Linux counts, in a child's peak, the memory of the process it was
+# forked from at the time of the fork (the old image's peak is kept across exec): a
+# command started straight from a driver that has held a large bed reports at least the
+# driver's peak (`true` reported 496 MB after the driver had held 480). Started from
+# this small launcher, the command's figure is its own (plus the launcher's 8 MB).
+_RSS_LAUNCHER = """
+import json, os, sys
+pid = os.fork()
+if pid == 0:
+    try:
+        os.execvp(sys.argv[2], sys.argv[2:])
+    finally:
+        os._exit(127)
+_, status, ru = os.wait4(pid, 0)
+with open(sys.argv[1], "w") as f:
+    json.dump({"maxrss_kb": ru.ru_maxrss}, f)
+code = os.waitstatus_to_exitcode(status)
+sys.exit(code if code >= 0 else 128 - code)
+"""
+
+
 def run_command(
     argv: list[str],
     cwd: str | os.PathLike,
@@ -308,10 +331,14 @@ def run_command(
     """Run ``argv`` in its own session with stdout+stderr to a file.
 
     Returns ``{returncode, wall_s, peak_rss_kb, timed_out}``; ``peak_rss_kb`` is
-    the largest resident set of the process or any of its descendants (wait4).
-    On timeout the whole process group is killed.
+    the largest resident set of the process or any of its descendants (wait4, from a
+    small launcher process so that the driver's own memory is not counted; None if the
+    run was killed). On timeout the whole process group is killed.
     """
     t0 = time.perf_counter()
+    rss_file = Path(stdout_path).with_name(Path(stdout_path).name + ".rss.json")
+    rss_file.unlink(missing_ok=True)
+    argv = [sys.executable, "-c", _RSS_LAUNCHER, str(rss_file.resolve())] + list(argv)
     with open(stdout_path, "wb") as out:
         proc = subprocess.Popen(
             argv,
@@ -339,10 +366,17 @@ def run_command(
             break
         time.sleep(0.05)
     proc.returncode = os.waitstatus_to_exitcode(status)  # tell Popen it is reaped
+    peak = None
+    if rss_file.exists():
+        try:
+            peak = json.loads(rss_file.read_text())["maxrss_kb"]
+        except (ValueError, KeyError):
+            peak = None
+        rss_file.unlink(missing_ok=True)
     return {
         "returncode": proc.returncode,
         "wall_s": time.perf_counter() - t0,
-        "peak_rss_kb": usage.ru_maxrss,
+        "peak_rss_kb": peak,
         "timed_out": timed_out,
     }
 

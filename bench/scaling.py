@@ -26,8 +26,10 @@ every size); their share of the window is printed beside the cost, from the engi
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -45,9 +47,12 @@ import peers  # noqa: E402  (bench/peers.py, next to this file)
 PEER_KEYS = ("lammps", "liggghts")
 
 
-def run_peers_on(sim: Simulation, steps: int, work: Path, repeat: int) -> dict[str, float]:
+def run_peers_on(
+    sim: Simulation, steps: int, work: Path, repeat: int, rss: dict[str, float] | None = None
+) -> dict[str, float]:
     """Best particle-steps per second of each installed peer on the state of ``sim``,
-    over ``repeat`` runs of the same input."""
+    over ``repeat`` runs of the same input; with ``rss``, each peer's peak resident
+    memory (bytes, the largest rank) goes there too."""
     shared = Path(os.environ.get("GRAINFLOW_SHARED_BENCH", peers.DEFAULT_SHARED_BENCH))
     sim.write_lammps_data(work / "bed.data")
     out: dict[str, float] = {}
@@ -65,7 +70,60 @@ def run_peers_on(sim: Simulation, steps: int, work: Path, repeat: int) -> dict[s
             if res is None:
                 break
             out[key] = max(res["particle_steps_per_s"], out.get(key, 0.0))
+            if rss is not None and res.get("peak_rss_kb"):
+                rss[key] = max(1024.0 * res["peak_rss_kb"], rss.get(key, 0.0))
     return out
+
+
+def _vm_kb(field: str) -> int:
+    """A ``/proc/self/status`` figure in kB (``VmHWM``: the peak resident memory)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise KeyError(field)
+
+
+def probe_memory(n: int, threads: int, steps: int) -> None:
+    """In a fresh process: the bed of ``n`` particles through the measured window (10
+    warm-up steps and ``steps`` more, one list build on the way), then print the
+    process's peak resident memory, the peak before the bed was made (the interpreter
+    with numpy and grainflow loaded), the engine's arrays and the memory the kernel may
+    take back (``LazyFree``: freed blocks kept for the next list build), as JSON."""
+    start = _vm_kb("VmHWM")
+    sim = bed(n, threads)
+    sim.prepare()
+    sim.run_steps(10 + steps)
+    lazy = 0
+    try:
+        with open("/proc/self/smaps_rollup") as f:
+            lazy = next(int(ln.split()[1]) for ln in f if ln.startswith("LazyFree:"))
+    except (OSError, StopIteration):
+        pass
+    print(
+        json.dumps(
+            {
+                "n": sim.n,
+                "peak_rss_kb": _vm_kb("VmHWM"),
+                "start_kb": start,
+                "lazy_free_kb": lazy,
+                "engine_bytes": sim.engine.memory_bytes,
+            }
+        )
+    )
+
+
+def grainflow_memory(n: int, threads: int, steps: int) -> dict | None:
+    """:func:`probe_memory` in a child process (a process's peak memory is its own)."""
+    if not Path("/proc/self/status").exists():
+        return None
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--probe-memory", str(n)]
+    cmd += ["--threads", str(threads), "--steps", str(steps)]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        print(f"[scaling] memory probe for N={n} failed: {res.stderr[-500:]}")
+        return None
+    return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def bed(n: int, threads: int) -> Simulation:
@@ -117,15 +175,34 @@ def main() -> None:
     ap.add_argument("--png", default=str(HERE / "scaling.png"))
     have_peer = any(peers.find_executable(peers.PEERS[k].executable) for k in PEER_KEYS)
     ap.add_argument("--peers", action=argparse.BooleanOptionalAction, default=have_peer)
+    ap.add_argument(
+        "--memory",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="measure each code's peak resident memory per size (grainflow in a child "
+        "process of its own)",
+    )
+    ap.add_argument("--probe-memory", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.probe_memory is not None:
+        probe_memory(args.probe_memory, args.threads, args.steps)
+        return
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
         steps = args.steps
         repeat = int(min(args.max_repeat, max(1, args.work // (n * steps))))
         peer_ps: dict[str, float] = {}
+        peer_rss: dict[str, float] = {}
         if args.peers:
             with tempfile.TemporaryDirectory() as tmp:
-                peer_ps = run_peers_on(bed(n, args.threads), steps, Path(tmp), repeat)
+                peer_ps = run_peers_on(
+                    bed(n, args.threads),
+                    steps,
+                    Path(tmp),
+                    repeat,
+                    peer_rss if args.memory else None,
+                )
+        gf_mem = grainflow_memory(n, args.threads, steps) if args.memory else None
         t = float("inf")
         t_build = 0.0
         for _ in range(repeat):
@@ -171,6 +248,8 @@ def main() -> None:
                 "contacts_per_particle": 2 * o["contact_count"] / sim.n,
                 "h5_frame_s": t_h5,
                 "peers": peer_ps,
+                "peer_rss": peer_rss,
+                "gf_mem": gf_mem,
             }
         )
         r = rows[-1]
@@ -184,6 +263,17 @@ def main() -> None:
             f"H5MD frame {r['h5_frame_s']:.3f} s  {ratios}",
             flush=True,
         )
+        if gf_mem or peer_rss:
+            parts = []
+            if gf_mem:
+                parts.append(
+                    f"grainflow {gf_mem['peak_rss_kb'] * 1024 / r['n']:.0f} "
+                    f"({(gf_mem['peak_rss_kb'] - gf_mem['start_kb']) * 1024 / r['n']:.0f} above "
+                    f"the {gf_mem['start_kb'] / 1024:.0f} MiB of the interpreter; "
+                    f"{gf_mem['lazy_free_kb'] / 1024:.0f} MiB free to reclaim at the end)"
+                )
+            parts += [f"{k} {v / r['n']:.0f}" for k, v in peer_rss.items()]
+            print("          peak resident memory, B/particle: " + ", ".join(parts), flush=True)
     # where the bytes of the largest bed go: per particle, and per listed pair for the
     # arrays that scale with the list
     big = rows[-1]
