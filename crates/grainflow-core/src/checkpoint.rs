@@ -10,7 +10,8 @@ use crate::sim::Engine;
 /// Version 04: the pair history's slot 3 apart (`NeighborList::hist_s`), kept only
 /// where a law uses it.
 /// Version 05: no per-pair `[R*, m*]` (computed per contact, `neighbor::reduced_pair`).
-const MAGIC: &[u8; 8] = b"GFCKPT05";
+/// Version 06: no per-particle moments of inertia (`ParticleSet::inertia_factor`).
+const MAGIC: &[u8; 8] = b"GFCKPT06";
 
 impl Engine {
     /// Serialise the whole state.

@@ -28,9 +28,10 @@ pub(crate) struct Tail<'a> {
     pub(crate) pc: &'a mut [V3],
     pub(crate) radius: &'a [f64],
     pub(crate) mass: &'a [f64],
-    pub(crate) inertia: &'a [f64],
+    /// `c` of the moments of inertia `c m R^2` (computed per particle, as
+    /// `state::inertia_of`).
+    pub(crate) inertia_factor: f64,
     pub(crate) inv_mass: &'a [f64],
-    pub(crate) inv_inertia: &'a [f64],
     /// The block's positions at the list build (empty: no displacement wanted).
     pub(crate) refp: &'a [V3],
     /// The block's reverse starts (`len + 1` entries) into `pairs`.
@@ -220,11 +221,8 @@ unsafe fn prefetch_group(t: &Tail<'_>, ka: usize) {
     if !t.refp.is_empty() {
         three(t.refp.as_ptr());
     }
-    for a in [t.radius, t.mass, t.inv_mass, t.inv_inertia] {
+    for a in [t.radius, t.mass, t.inv_mass] {
         line(a.as_ptr().wrapping_add(ka));
-    }
-    if t.gb > 0.0 {
-        line(t.inertia.as_ptr().wrapping_add(ka));
     }
 }
 
@@ -241,8 +239,7 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
     let len = t.fo.len();
     let done = len / 8 * 8;
     assert!(t.to.len() == len && t.vc.len() == len && t.wc.len() == len && t.pc.len() == len);
-    assert!(t.radius.len() == len && t.mass.len() == len && t.inertia.len() == len);
-    assert!(t.inv_mass.len() == len && t.inv_inertia.len() == len);
+    assert!(t.radius.len() == len && t.mass.len() == len && t.inv_mass.len() == len);
     assert!(t.refp.is_empty() || t.refp.len() == len);
     assert!(t.rev_start.len() == len + 1);
     assert!(t.rev_start[len] as usize <= t.pairs.len());
@@ -256,6 +253,7 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
     let half = _mm512_set1_pd(t.half);
     let dtv = _mm512_set1_pd(t.dt_full);
     let gbv = _mm512_set1_pd(t.gb);
+    let cv = _mm512_set1_pd(t.inertia_factor);
     let mut m2v = _mm512_setzero_pd();
     let mut bad = usize::MAX;
     // the pair sums are done one group ahead (into the other of two buffers), so that
@@ -289,9 +287,12 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
         let mut f = load3(groups[g].f.as_ptr() as *const V3);
         let cs = load3(groups[g].c.as_ptr() as *const V3);
         // t = n x F_t sum times -R
-        let nr = spread(_mm512_xor_pd(ld1(t.radius), _mm512_set1_pd(-0.0)));
+        let rv = ld1(t.radius);
+        let nr = spread(_mm512_xor_pd(rv, _mm512_set1_pd(-0.0)));
         let mut tq = map2(cs, nr, |a, b| _mm512_mul_pd(a, b));
         let mv = ld1(t.mass);
+        // the moments of inertia ((c m) R) R, as `state::inertia_of`
+        let iv = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(cv, mv), rv), rv);
         let m = spread(mv);
         f = map2(f, map2(g3, m, |a, b| _mm512_mul_pd(a, b)), |a, b| {
             _mm512_add_pd(a, b)
@@ -304,7 +305,7 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
         let mut x = load3(xp);
         if t.gb > 0.0 {
             let gm = spread(_mm512_mul_pd(gbv, mv));
-            let gi = spread(_mm512_mul_pd(gbv, ld1(t.inertia)));
+            let gi = spread(_mm512_mul_pd(gbv, iv));
             f = map2(f, map2(v, gm, |a, b| _mm512_mul_pd(a, b)), |a, b| {
                 _mm512_sub_pd(a, b)
             });
@@ -314,8 +315,12 @@ pub(crate) unsafe fn tail(t: Tail<'_>) -> (usize, f64, usize) {
         }
         store3(fo, f);
         store3(to, tq);
-        let im = spread(ld1(t.inv_mass));
-        let ii = spread(ld1(t.inv_inertia));
+        let imv = ld1(t.inv_mass);
+        let im = spread(imv);
+        // 1 / I, 0 where 1/m is 0 (frozen), as `state::inv_inertia_of` (a NaN 1/m is
+        // not 0 there either)
+        let live = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(imv, _mm512_setzero_pd());
+        let ii = spread(_mm512_maskz_div_pd(live, _mm512_set1_pd(1.0), iv));
         // v += half F / m and w += half T / I, as (half * F) * (1/m)
         let kick = |v: [__m512d; 3], f: [__m512d; 3], s: [__m512d; 3]| {
             map2(

@@ -400,8 +400,6 @@ impl NeighborList {
         advise_huge(&p.radius);
         advise_huge(&p.mass);
         advise_huge(&p.inv_mass);
-        advise_huge(&p.inertia);
-        advise_huge(&p.inv_inertia);
     }
 
     /// The law's whole history of list pair `k` (slot 3 from `hist_s`, else zero).

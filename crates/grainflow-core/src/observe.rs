@@ -165,7 +165,7 @@ impl Engine {
                     let (mut ke, mut re, mut mtot, mut mom) = (0.0, 0.0, 0.0, [0.0; 3]);
                     for i in range(b) {
                         ke += 0.5 * p.mass[i] * norm2(p.vel[i]);
-                        re += 0.5 * p.inertia[i] * norm2(p.omega[i]);
+                        re += 0.5 * p.inertia(i) * norm2(p.omega[i]);
                         if !p.frozen[i] {
                             mtot += p.mass[i];
                             mom = add(mom, scale(p.vel[i], p.mass[i]));

@@ -4,7 +4,7 @@ use crate::contact::{self, PairLaw};
 use crate::domain::Domain;
 use crate::error::{check_finite, check_nonneg, check_positive, Error, Result};
 use crate::neighbor::{reduced_pair, NeighborList, PairData, GATHER_AHEAD, PREFETCH_AHEAD};
-use crate::state::{mass_inertia, ParticleSet};
+use crate::state::{inertia_of, inv_inertia_of, mass_inertia, ParticleSet};
 use crate::vec3::*;
 use crate::wall::{Motion, PlaneWall};
 use crate::wall_contacts::{WallContact, WallContacts};
@@ -280,7 +280,10 @@ impl Engine {
             contact_time: 0.0,
             step: 0,
             time: 0.0,
-            particles: ParticleSet::default(),
+            particles: ParticleSet {
+                inertia_factor: crate::state::inertia_factor(c.dimension),
+                ..Default::default()
+            },
             nlist: NeighborList::default(),
             wall_contacts: WallContacts::new(CHUNK),
             frac_b: Vec::new(),
@@ -425,7 +428,7 @@ impl Engine {
         let p = &mut self.particles;
         for i in 0..n {
             let mat = &self.config.materials[np.material[i] as usize];
-            let (m, inertia) = mass_inertia(self.dimension, mat.density, np.radius[i]);
+            let (m, _) = mass_inertia(self.dimension, mat.density, np.radius[i]);
             let fz = np.frozen[i];
             let mut x = np.position[i];
             let mut img = [0; 3];
@@ -439,8 +442,6 @@ impl Engine {
             p.radius.push(np.radius[i]);
             p.mass.push(m);
             p.inv_mass.push(if fz { 0.0 } else { 1.0 / m });
-            p.inertia.push(inertia);
-            p.inv_inertia.push(if fz { 0.0 } else { 1.0 / inertia });
             p.material.push(np.material[i]);
             p.frozen.push(fz);
             p.image.push(img);
@@ -503,8 +504,6 @@ impl Engine {
             ("radius", b(&p.radius)),
             ("mass", b(&p.mass)),
             ("inv_mass", b(&p.inv_mass)),
-            ("inertia", b(&p.inertia)),
-            ("inv_inertia", b(&p.inv_inertia)),
             ("material", b(&p.material)),
             ("frozen", b(&p.frozen)),
             ("image", b(&p.image)),
@@ -884,7 +883,8 @@ impl Engine {
                     for k in 0..x.len() {
                         let i = o + k;
                         let im = p.inv_mass[i];
-                        let ii = p.inv_inertia[i];
+                        let inertia = inertia_of(p.inertia_factor, p.mass[i], p.radius[i]);
+                        let ii = inv_inertia_of(im, inertia);
                         open_step(
                             &mut x[k],
                             &mut v[k],
@@ -1270,10 +1270,9 @@ impl Engine {
             gb: self.gamma_b,
             radius: &p.radius,
             mass: &p.mass,
-            inertia: &p.inertia,
+            inertia_factor: p.inertia_factor,
             material: &p.material,
             inv_mass: &p.inv_mass,
-            inv_inertia: &p.inv_inertia,
             refp: if have_ref { &refp[..] } else { &refp[..0] },
             with_couples,
             with_frac,
@@ -1855,10 +1854,10 @@ struct GatherCtx<'a> {
     gb: f64,
     radius: &'a [f64],
     mass: &'a [f64],
-    inertia: &'a [f64],
+    /// `c` of the moments of inertia `c m R^2` (`state::inertia_of`).
+    inertia_factor: f64,
     material: &'a [u32],
     inv_mass: &'a [f64],
-    inv_inertia: &'a [f64],
     /// Positions at the list build, or empty before the first build.
     refp: &'a [V3],
     with_couples: bool,
@@ -1947,10 +1946,9 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         gb,
         radius,
         mass,
-        inertia,
+        inertia_factor,
         material,
         inv_mass,
-        inv_inertia,
         refp,
         with_couples,
         with_frac,
@@ -1993,9 +1991,8 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
     let (pc, to) = (&mut pc[..len], &mut to[..len]);
     let (vc, wc) = (&mut vc[..len], &mut wc[..len]);
     let (radius, mass) = (&radius[o..o + len], &mass[o..o + len]);
-    let (inertia, material) = (&inertia[o..o + len], &material[o..o + len]);
+    let material = &material[o..o + len];
     let inv_mass = &inv_mass[o..o + len];
-    let inv_inertia = &inv_inertia[o..o + len];
     let rev_start = &rev_start[o..o + len + 1];
     let refp = if have_ref {
         &refp[o..o + len]
@@ -2023,9 +2020,8 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                     pc: &mut *pc,
                     radius,
                     mass,
-                    inertia,
+                    inertia_factor,
                     inv_mass,
-                    inv_inertia,
                     refp,
                     rev_start,
                     pairs,
@@ -2207,12 +2203,13 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         f = add(f, scale(g, m));
         if gb > 0.0 {
             f = sub(f, scale(vi, gb * m));
-            t = sub(t, scale(wi, gb * inertia[k]));
+            t = sub(t, scale(wi, gb * inertia_of(inertia_factor, m, ri)));
         }
         fo[k] = f;
         to[k] = t;
         if let Some((half, open)) = kick {
-            let (im, ii) = (inv_mass[k], inv_inertia[k]);
+            let im = inv_mass[k];
+            let ii = inv_inertia_of(im, inertia_of(inertia_factor, mass[k], ri));
             // worked on in registers and stored once: a store of single
             // components read back as a pair stalls (no store forwarding)
             let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);

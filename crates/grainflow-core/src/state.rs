@@ -26,10 +26,11 @@ pub struct ParticleSet {
     pub mass: Vec<f64>,
     /// 1 / mass, 0 for frozen particles.
     pub inv_mass: Vec<f64>,
-    /// Moments of inertia (kg m^2).
-    pub inertia: Vec<f64>,
-    /// 1 / inertia, 0 for frozen particles.
-    pub inv_inertia: Vec<f64>,
+    /// `c` of the moments of inertia `c m R^2` ([`inertia_factor`]); the moments are
+    /// not stored but computed where used ([`ParticleSet::inertia`]), with the
+    /// operations of [`mass_inertia`], so they are the same numbers (16 B per particle
+    /// less to hold and to stream through every step).
+    pub inertia_factor: f64,
     /// Material index.
     pub material: Vec<u32>,
     /// Frozen particles are not accelerated by forces (infinite mass): they keep their
@@ -64,8 +65,6 @@ impl ParticleSet {
         p(&mut self.radius, perm);
         p(&mut self.mass, perm);
         p(&mut self.inv_mass, perm);
-        p(&mut self.inertia, perm);
-        p(&mut self.inv_inertia, perm);
         p(&mut self.material, perm);
         p(&mut self.frozen, perm);
         p(&mut self.image, perm);
@@ -74,11 +73,51 @@ impl ParticleSet {
 
 /// Mass and moment of inertia of a sphere (3D) or a disc per unit thickness (2D).
 pub fn mass_inertia(dimension: u32, density: f64, radius: f64) -> (f64, f64) {
-    if dimension == 2 {
-        let m = density * std::f64::consts::PI * radius * radius;
-        (m, 0.5 * m * radius * radius)
+    let m = if dimension == 2 {
+        density * std::f64::consts::PI * radius * radius
     } else {
-        let m = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
-        (m, 0.4 * m * radius * radius)
+        density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)
+    };
+    (m, inertia_of(inertia_factor(dimension), m, radius))
+}
+
+/// `c` of the moment of inertia `c m R^2`: 2/5 for a solid sphere (3D), 1/2 for a disc
+/// (2D).
+pub fn inertia_factor(dimension: u32) -> f64 {
+    if dimension == 2 {
+        0.5
+    } else {
+        0.4
+    }
+}
+
+/// The moment of inertia `c m R^2`, evaluated as `((c m) R) R` everywhere (the set-up,
+/// the passes, the observers), so every place has the same number.
+#[inline(always)]
+pub fn inertia_of(c: f64, mass: f64, radius: f64) -> f64 {
+    c * mass * radius * radius
+}
+
+/// `1 / inertia`, or 0 where `inv_mass` is 0 (a frozen particle).
+#[inline(always)]
+pub fn inv_inertia_of(inv_mass: f64, inertia: f64) -> f64 {
+    if inv_mass == 0.0 {
+        0.0
+    } else {
+        1.0 / inertia
+    }
+}
+
+impl ParticleSet {
+    /// The moment of inertia of slot `k` (kg m^2).
+    #[inline]
+    pub fn inertia(&self, k: usize) -> f64 {
+        inertia_of(self.inertia_factor, self.mass[k], self.radius[k])
+    }
+
+    /// `1 / inertia` of slot `k`, 0 for a frozen particle.
+    #[inline]
+    pub fn inv_inertia(&self, k: usize) -> f64 {
+        inv_inertia_of(self.inv_mass[k], self.inertia(k))
     }
 }

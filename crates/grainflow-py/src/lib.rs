@@ -255,7 +255,13 @@ impl Engine {
             "torque" => vecs(py, pick3(&p.torque)).into_any().unbind(),
             "radius" => pick(&p.radius).into_pyarray_bound(py).into_any().unbind(),
             "mass" => pick(&p.mass).into_pyarray_bound(py).into_any().unbind(),
-            "inertia" => pick(&p.inertia).into_pyarray_bound(py).into_any().unbind(),
+            "inertia" => o
+                .iter()
+                .map(|&k| p.inertia(k))
+                .collect::<Vec<_>>()
+                .into_pyarray_bound(py)
+                .into_any()
+                .unbind(),
             "id" => o
                 .iter()
                 .map(|&k| p.id[k])
