@@ -14,12 +14,20 @@ use std::sync::{Arc, Mutex, OnceLock};
 /// forked child on first use (see the module documentation).
 pub struct Pool {
     threads: usize,
-    /// The process the threads belong to, and the pool.
-    inner: Mutex<(u32, Arc<rayon::ThreadPool>)>,
+    /// The process the threads belong to, the pool, and the helpers of the step
+    /// loop's passes.
+    inner: Mutex<Threads>,
 }
 
-fn build(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build()
+type Threads = (u32, Arc<rayon::ThreadPool>, Arc<Passes>);
+
+fn build(threads: usize) -> Result<Threads, rayon::ThreadPoolBuildError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let helpers = pool.current_num_threads().saturating_sub(1);
+    let passes = Passes::new(helpers).expect("helper threads for the passes");
+    Ok((std::process::id(), Arc::new(pool), Arc::new(passes)))
 }
 
 impl Pool {
@@ -27,7 +35,7 @@ impl Pool {
     pub fn new(threads: usize) -> Result<Pool, rayon::ThreadPoolBuildError> {
         Ok(Pool {
             threads,
-            inner: Mutex::new((std::process::id(), Arc::new(build(threads)?))),
+            inner: Mutex::new(build(threads)?),
         })
     }
 
@@ -36,16 +44,26 @@ impl Pool {
     /// left untouched in the child (dropping it would signal threads that are not
     /// there); it is memory the child does not use.
     pub fn get(&self) -> Arc<rayon::ThreadPool> {
+        self.threads_here().1
+    }
+
+    /// The helpers of the step loop's passes in this process (rebuilt in a forked child
+    /// as [`Pool::get`]).
+    pub fn passes(&self) -> Arc<Passes> {
+        self.threads_here().2
+    }
+
+    fn threads_here(&self) -> Threads {
         let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        let pid = std::process::id();
-        if g.0 != pid {
+        if g.0 != std::process::id() {
             // the same thread count built once in the parent: a refusal here means the
             // child cannot start threads at all, and a pass there could not run
-            let fresh = Arc::new(build(self.threads).expect("worker threads in a forked process"));
-            std::mem::forget(std::mem::replace(&mut g.1, fresh));
-            g.0 = pid;
+            let fresh = build(self.threads).expect("worker threads in a forked process");
+            // the parent's threads are not in this process: dropping their handles would
+            // wait for them (the helpers) or signal them (rayon)
+            std::mem::forget(std::mem::replace(&mut *g, fresh));
         }
-        g.1.clone()
+        g.clone()
     }
 
     /// Run `f` on the pool's threads (see [`Pool::get`]).
@@ -59,12 +77,278 @@ impl Pool {
     }
 }
 
+/// Helper threads for the step loop's passes (see [`Passes::run`]), one fewer than the
+/// pool's threads: the caller works too.
+///
+/// A rayon fork-join hands each pass to a worker that has gone to sleep since the last
+/// pass when it ran out of work first; on this project's virtual machine waking it takes
+/// tens of microseconds, twice per step. These helpers spin between passes instead (for
+/// at most [`SPIN`]; then they park until the next pass, as between runs), as MPI ranks
+/// poll. Chunks are claimed from a shared counter, so a slower core does fewer of them;
+/// a chunk's results do not depend on which thread runs it.
+pub struct Passes {
+    inner: Arc<PassInner>,
+    helpers: Vec<std::thread::JoinHandle<()>>,
+}
+
+/// How long a helper spins for the next pass before it parks.
+const SPIN: std::time::Duration = std::time::Duration::from_micros(500);
+
+struct PassInner {
+    /// Incremented by each pass (and by the drop, with `stop`).
+    epoch: std::sync::atomic::AtomicU64,
+    /// The pass: a `&Job` on the caller's stack, valid while the pass runs.
+    job: std::sync::atomic::AtomicPtr<Job<'static>>,
+    /// Per thread (the caller first): the chunks `lo..hi` not yet claimed of its part,
+    /// packed `lo << 32 | hi`. A thread claims its own part from the front and, once it
+    /// is empty, the others' from the back, so each thread works on a contiguous run of
+    /// chunks (neighbouring chunks share partners and pair slots) and a slower core
+    /// still does fewer.
+    parts: Vec<std::sync::atomic::AtomicU64>,
+    /// Helpers done with the current pass.
+    done: std::sync::atomic::AtomicUsize,
+    stop: std::sync::atomic::AtomicBool,
+    /// A chunk panicked on a helper (the caller panics after the pass).
+    panicked: std::sync::atomic::AtomicBool,
+    /// Helpers parked on `wake`.
+    parked: Mutex<usize>,
+    wake: std::sync::Condvar,
+}
+
+struct Job<'a> {
+    chunks: usize,
+    f: &'a (dyn Fn(usize) + Sync),
+}
+
+impl Passes {
+    /// `helpers` helper threads (the caller of [`Passes::run`] is the other one).
+    pub fn new(helpers: usize) -> std::io::Result<Passes> {
+        use std::sync::atomic::*;
+        let inner = Arc::new(PassInner {
+            epoch: AtomicU64::new(0),
+            job: AtomicPtr::new(std::ptr::null_mut()),
+            parts: (0..=helpers).map(|_| AtomicU64::new(0)).collect(),
+            done: AtomicUsize::new(0),
+            stop: AtomicBool::new(false),
+            panicked: AtomicBool::new(false),
+            parked: Mutex::new(0),
+            wake: std::sync::Condvar::new(),
+        });
+        let mut hs = Vec::with_capacity(helpers);
+        for k in 0..helpers {
+            let inner = inner.clone();
+            hs.push(
+                std::thread::Builder::new()
+                    .name(format!("grainflow-pass-{}", k + 1))
+                    .spawn(move || helper(&inner, k + 1))?,
+            );
+        }
+        Ok(Passes { inner, helpers: hs })
+    }
+
+    /// Run `f(c)` for every chunk `c` in `0..chunks`, on the calling thread and the
+    /// helpers; returns when every call has returned (and its writes are visible).
+    pub fn run(&self, chunks: usize, f: &(dyn Fn(usize) + Sync)) {
+        use std::sync::atomic::Ordering::*;
+        let i = &*self.inner;
+        if self.helpers.is_empty() {
+            (0..chunks).for_each(f);
+            return;
+        }
+        let job = Job { chunks, f };
+        let nt = i.parts.len();
+        for (t, part) in i.parts.iter().enumerate() {
+            let (lo, hi) = (chunks * t / nt, chunks * (t + 1) / nt);
+            part.store((lo as u64) << 32 | hi as u64, Relaxed);
+        }
+        i.done.store(0, Relaxed);
+        // the helpers only read the job between the epoch below and their `done`
+        i.job
+            .store(&job as *const Job<'_> as *mut Job<'static>, Relaxed);
+        i.epoch.fetch_add(1, Release);
+        if *i.parked.lock().unwrap_or_else(|e| e.into_inner()) > 0 {
+            i.wake.notify_all();
+        }
+        // the job lives on this stack: wait for the helpers even if a chunk panics here
+        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| claim(i, &job, 0)));
+        let mut spins = 0u32;
+        while i.done.load(Acquire) < self.helpers.len() {
+            spins += 1;
+            if spins < 1 << 16 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        if let Err(e) = mine {
+            std::panic::resume_unwind(e);
+        }
+        if i.panicked.swap(false, Relaxed) {
+            panic!("a chunk of a pass panicked on a helper thread");
+        }
+    }
+}
+
+/// Run chunks for thread `t` until every part is empty: its own from the front, then
+/// the others' from the back.
+fn claim(i: &PassInner, job: &Job<'_>, t: usize) {
+    use std::sync::atomic::Ordering::Relaxed;
+    let take = |part: &std::sync::atomic::AtomicU64, front: bool| -> Option<usize> {
+        let mut cur = part.load(Relaxed);
+        loop {
+            let (lo, hi) = (cur >> 32, cur & 0xffff_ffff);
+            if lo >= hi {
+                return None;
+            }
+            let (next, c) = if front {
+                ((lo + 1) << 32 | hi, lo)
+            } else {
+                (lo << 32 | (hi - 1), hi - 1)
+            };
+            match part.compare_exchange_weak(cur, next, Relaxed, Relaxed) {
+                Ok(_) => return Some(c as usize),
+                Err(now) => cur = now,
+            }
+        }
+    };
+    let nt = i.parts.len();
+    while let Some(c) = take(&i.parts[t], true) {
+        (job.f)(c);
+    }
+    for k in 1..nt {
+        let part = &i.parts[(t + k) % nt];
+        while let Some(c) = take(part, false) {
+            debug_assert!(c < job.chunks);
+            (job.f)(c);
+        }
+    }
+}
+
+fn helper(i: &PassInner, t: usize) {
+    use std::sync::atomic::Ordering::*;
+    let mut seen = 0u64;
+    loop {
+        // wait for the next pass: spin for a while, then park
+        let since = std::time::Instant::now();
+        let mut e = i.epoch.load(Acquire);
+        while e == seen {
+            if since.elapsed() < SPIN {
+                for _ in 0..64 {
+                    std::hint::spin_loop();
+                }
+            } else {
+                let mut parked = i.parked.lock().unwrap_or_else(|e| e.into_inner());
+                *parked += 1;
+                // the epoch is read again under the lock, which `run` takes before it
+                // notifies: a pass published after this read is not missed
+                while i.epoch.load(Acquire) == seen {
+                    parked = i.wake.wait(parked).unwrap_or_else(|e| e.into_inner());
+                }
+                *parked -= 1;
+            }
+            e = i.epoch.load(Acquire);
+        }
+        seen = e;
+        if i.stop.load(Acquire) {
+            return;
+        }
+        // SAFETY: `run` stored a job valid until every helper has counted itself done
+        // below, and published it with the epoch just read (acquire)
+        let job = unsafe { &*i.job.load(Relaxed) };
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| claim(i, job, t))).is_err() {
+            i.panicked.store(true, Relaxed);
+        }
+        i.done.fetch_add(1, Release);
+    }
+}
+
+impl Drop for Passes {
+    fn drop(&mut self) {
+        use std::sync::atomic::Ordering::*;
+        self.inner.stop.store(true, Release);
+        self.inner.epoch.fetch_add(1, Release);
+        drop(self.inner.parked.lock().unwrap_or_else(|e| e.into_inner()));
+        self.inner.wake.notify_all();
+        for h in self.helpers.drain(..) {
+            let _ = h.join();
+        }
+    }
+}
+
 /// The process-wide pool (all cores) for parallel work outside an engine, such as
 /// [`crate::text::format_rows`]: rayon's own global pool cannot be rebuilt after a
 /// fork.
 pub fn shared() -> &'static Pool {
     static SHARED: OnceLock<Pool> = OnceLock::new();
     SHARED.get_or_init(|| Pool::new(0).expect("the process-wide worker threads"))
+}
+
+#[cfg(test)]
+mod pass_tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+
+    /// Every chunk runs exactly once, for chunk counts below, at and above the thread
+    /// count (and none), pass after pass, with 0 to 3 helpers; the writes of every
+    /// chunk are visible when `run` returns.
+    #[test]
+    fn every_chunk_runs_once_per_pass() {
+        for helpers in 0..4 {
+            let ps = Passes::new(helpers).unwrap();
+            for chunks in [0, 1, 2, 3, 7, 157, 1000] {
+                let hits: Vec<AtomicUsize> = (0..chunks).map(|_| AtomicUsize::new(0)).collect();
+                for pass in 1..=20 {
+                    ps.run(chunks, &|c| {
+                        hits[c].fetch_add(1, Relaxed);
+                    });
+                    assert!(
+                        hits.iter().all(|h| h.load(Relaxed) == pass),
+                        "{helpers} helpers, {chunks} chunks, pass {pass}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Helpers that have parked (no pass for longer than they spin) still take the
+    /// next pass.
+    #[test]
+    fn parked_helpers_wake_for_the_next_pass() {
+        let ps = Passes::new(2).unwrap();
+        let sum = AtomicUsize::new(0);
+        for _ in 0..3 {
+            std::thread::sleep(SPIN * 4);
+            ps.run(64, &|c| {
+                sum.fetch_add(c, Relaxed);
+            });
+        }
+        assert_eq!(sum.load(Relaxed), 3 * (63 * 64 / 2));
+    }
+
+    /// A chunk that panics on a helper or on the caller makes `run` panic after every
+    /// other chunk has finished, and the helpers take the next pass.
+    #[test]
+    fn a_panicking_chunk_panics_the_pass() {
+        let ps = Passes::new(1).unwrap();
+        for bad in [0, 63] {
+            let done = AtomicUsize::new(0);
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                ps.run(64, &|c| {
+                    if c == bad {
+                        panic!("chunk {c}");
+                    }
+                    done.fetch_add(1, Relaxed);
+                })
+            }));
+            assert!(r.is_err());
+            assert_eq!(done.load(Relaxed), 63);
+        }
+        let n = AtomicUsize::new(0);
+        ps.run(10, &|_| {
+            n.fetch_add(1, Relaxed);
+        });
+        assert_eq!(n.load(Relaxed), 10);
+    }
 }
 
 #[cfg(all(test, target_os = "linux"))]
@@ -81,6 +365,7 @@ mod tests {
         let pool = Pool::new(2).unwrap();
         let sum = |p: &Pool| p.install(|| (0..10_000u64).into_par_iter().sum::<u64>());
         assert_eq!(sum(&pool), 49_995_000);
+        pool.passes().run(4, &|_| {});
         // SAFETY: the child calls only the pool (which builds threads) and `_exit`;
         // the parent only waits.
         unsafe {
@@ -88,7 +373,13 @@ mod tests {
             assert!(child >= 0, "fork failed");
             if child == 0 {
                 libc::alarm(20);
-                let ok = sum(&pool) == 49_995_000 && sum(shared()) == 49_995_000;
+                let hits = std::sync::atomic::AtomicUsize::new(0);
+                pool.passes().run(100, &|_| {
+                    hits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                });
+                let ok = sum(&pool) == 49_995_000
+                    && sum(shared()) == 49_995_000
+                    && hits.into_inner() == 100;
                 libc::_exit(if ok { 0 } else { 3 });
             }
             let mut status = 0;

@@ -92,6 +92,14 @@ pub struct Engine {
     id_order: std::sync::Mutex<std::sync::Arc<Vec<usize>>>,
     #[serde(skip)]
     pub(crate) pool: Option<crate::pool::Pool>,
+    /// The helpers of the pair pass and the gather while `run_steps` runs (see
+    /// [`crate::pool::Passes`]); elsewhere the passes run on the rayon pool.
+    #[serde(skip)]
+    passes: Option<std::sync::Arc<crate::pool::Passes>>,
+    /// Per gather chunk: its first non-finite slot and largest squared displacement
+    /// (scratch, reduced in chunk order).
+    #[serde(skip)]
+    chunk_out: Vec<(usize, f64)>,
     /// Wall-clock seconds spent per phase since construction or restore (not part of
     /// the state): [kick+drift, rebuild check, rebuild, pair forces, gather+walls, kick].
     #[serde(skip)]
@@ -292,6 +300,8 @@ impl Engine {
             next_id: 1, // ids start at 1, as in LAMMPS data files
             id_order: Default::default(),
             pool: None,
+            passes: None,
+            chunk_out: Vec::new(),
             timers: [0.0; 6],
             row_couple: Vec::new(),
             wall_partial: Vec::new(),
@@ -835,6 +845,7 @@ impl Engine {
     pub fn run_steps(&mut self, n: u64) -> Result<()> {
         self.prepare()?;
         let pool = self.pool.take().expect("thread pool");
+        self.passes = Some(pool.passes());
         // one hand-over to the pool for the whole run, not one per step (each costs a
         // wake-up of the worker threads: tens of microseconds, which on a bed of 1000
         // particles is as much as the step itself)
@@ -847,6 +858,7 @@ impl Engine {
             }
             Ok(())
         });
+        self.passes = None;
         self.pool = Some(pool);
         r
     }
@@ -975,6 +987,7 @@ impl Engine {
         #[cfg(not(target_arch = "x86_64"))]
         let _ = lanes_apply;
         let n = self.particles.len();
+        let passes = self.passes.clone();
         let p = &mut self.particles;
         let nl = &mut self.nlist;
         let table = &self.table;
@@ -1100,7 +1113,7 @@ impl Engine {
                 } else {
                     crate::pair_lanes::lanes_chunk::<false>
                 };
-                (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+                let chunk = |c: usize| {
                     let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                     let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                     // SAFETY: as for the scalar pass below; `lanes_isa` found AVX-512
@@ -1116,10 +1129,11 @@ impl Engine {
                             parts.torque.range(first, last),
                         )
                     }
-                });
+                };
+                over_chunks(passes.as_deref(), n.div_ceil(CHUNK), &chunk);
                 return;
             }
-            (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+            let chunk = |c: usize| {
                 let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                 let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                 // SAFETY: chunk c alone owns rows first..last and their pairs a..b (rows
@@ -1149,7 +1163,8 @@ impl Engine {
                         with_frac.then(|| parts.frac.range(a, b)),
                     )
                 }
-            });
+            };
+            over_chunks(passes.as_deref(), n.div_ceil(CHUNK), &chunk);
         }
     }
 
@@ -1317,28 +1332,34 @@ impl Engine {
             gather_chunk_base
         };
         let (ctx, parts) = (&ctx, &parts);
-        let (bad, disp2) = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let (o, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-                // SAFETY: chunk c alone owns particles o..e and its wall records, all
-                // within the arrays (asserted above); `f` is the wide variant only where
-                // `wide_isa` found the CPU has it.
-                unsafe {
-                    let ch = GatherChunk {
-                        fo: parts.force.range(o, e),
-                        pc: parts.pos.range(o, e),
-                        to: parts.torque.range(o, e),
-                        vc: parts.vel.range(o, e),
-                        wc: parts.omega.range(o, e),
-                        recs: &mut parts.wall_recs.range(c, c + 1)[0],
-                        added: &mut parts.wall_added.range(c, c + 1)[0],
-                        wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
-                    };
-                    f(ctx, c, ch)
-                }
-            })
-            .reduce(|| (usize::MAX, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        let nc = n.div_ceil(CHUNK);
+        self.chunk_out.resize(nc, (usize::MAX, 0.0));
+        let out = Shared(self.chunk_out.as_mut_ptr());
+        let chunk = |c: usize| {
+            let (o, e) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            // SAFETY: chunk c alone owns particles o..e and its wall records, all
+            // within the arrays (asserted above); `f` is the wide variant only where
+            // `wide_isa` found the CPU has it.
+            unsafe {
+                let ch = GatherChunk {
+                    fo: parts.force.range(o, e),
+                    pc: parts.pos.range(o, e),
+                    to: parts.torque.range(o, e),
+                    vc: parts.vel.range(o, e),
+                    wc: parts.omega.range(o, e),
+                    recs: &mut parts.wall_recs.range(c, c + 1)[0],
+                    added: &mut parts.wall_added.range(c, c + 1)[0],
+                    wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
+                };
+                out.range(c, c + 1)[0] = f(ctx, c, ch);
+            }
+        };
+        over_chunks(self.passes.as_deref(), nc, &chunk);
+        // min and max: the same in any order
+        let (bad, disp2) = self
+            .chunk_out
+            .iter()
+            .fold((usize::MAX, 0.0f64), |a, b| (a.0.min(b.0), a.1.max(b.1)));
         // force on each wall: the chunks' partial sums in chunk order (the chunking is
         // fixed, so the sum does not depend on the thread count)
         for (w, wall) in self.walls.iter_mut().enumerate() {
@@ -1349,6 +1370,16 @@ impl Engine {
             wall.force = s;
         }
         (bad, disp2)
+    }
+}
+
+/// Run `f(c)` for the chunks `0..chunks`: on the pass helpers where given (the step
+/// loop), else on the rayon pool. Each chunk writes only its own part of the arrays, so
+/// the results do not depend on which thread runs it.
+fn over_chunks(passes: Option<&crate::pool::Passes>, chunks: usize, f: &(dyn Fn(usize) + Sync)) {
+    match passes {
+        Some(ps) => ps.run(chunks, f),
+        None => (0..chunks).into_par_iter().for_each(f),
     }
 }
 
