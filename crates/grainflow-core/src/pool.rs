@@ -16,7 +16,8 @@ pub struct Pool {
     threads: usize,
     /// The process the threads belong to, the pool, and the helpers of the step
     /// loop's passes.
-    inner: Mutex<Threads>,
+    /// (`None` only while dropped.)
+    inner: Mutex<Option<Threads>>,
 }
 
 type Threads = (u32, Arc<rayon::ThreadPool>, Arc<Passes>);
@@ -35,7 +36,7 @@ impl Pool {
     pub fn new(threads: usize) -> Result<Pool, rayon::ThreadPoolBuildError> {
         Ok(Pool {
             threads,
-            inner: Mutex::new(build(threads)?),
+            inner: Mutex::new(Some(build(threads)?)),
         })
     }
 
@@ -55,15 +56,16 @@ impl Pool {
 
     fn threads_here(&self) -> Threads {
         let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        if g.0 != std::process::id() {
+        let t = g.as_mut().expect("a pool in use is not being dropped");
+        if t.0 != std::process::id() {
             // the same thread count built once in the parent: a refusal here means the
             // child cannot start threads at all, and a pass there could not run
             let fresh = build(self.threads).expect("worker threads in a forked process");
             // the parent's threads are not in this process: dropping their handles would
             // wait for them (the helpers) or signal them (rayon)
-            std::mem::forget(std::mem::replace(&mut *g, fresh));
+            std::mem::forget(std::mem::replace(t, fresh));
         }
-        g.clone()
+        t.clone()
     }
 
     /// Run `f` on the pool's threads (see [`Pool::get`]).
@@ -74,6 +76,17 @@ impl Pool {
     /// The number of worker threads.
     pub fn current_num_threads(&self) -> usize {
         self.get().current_num_threads()
+    }
+}
+
+impl Drop for Pool {
+    fn drop(&mut self) {
+        let g = self.inner.get_mut().unwrap_or_else(|e| e.into_inner());
+        if g.as_ref().is_some_and(|t| t.0 != std::process::id()) {
+            // a pool built before a fork and dropped in the child: its threads are not
+            // in this process, so they are neither joined nor signalled
+            std::mem::forget(g.take());
+        }
     }
 }
 
@@ -155,6 +168,10 @@ impl Passes {
             (0..chunks).for_each(f);
             return;
         }
+        assert!(
+            chunks <= u32::MAX as usize,
+            "{chunks} chunks: at most 2^32 - 1"
+        );
         let job = Job { chunks, f };
         let nt = i.parts.len();
         for (t, part) in i.parts.iter().enumerate() {
@@ -363,6 +380,8 @@ mod tests {
     #[test]
     fn a_pool_runs_in_a_forked_child() {
         let pool = Pool::new(2).unwrap();
+        let stale = Pool::new(2).unwrap();
+        stale.passes().run(4, &|_| {});
         let sum = |p: &Pool| p.install(|| (0..10_000u64).into_par_iter().sum::<u64>());
         assert_eq!(sum(&pool), 49_995_000);
         pool.passes().run(4, &|_| {});
@@ -373,6 +392,9 @@ mod tests {
             assert!(child >= 0, "fork failed");
             if child == 0 {
                 libc::alarm(20);
+                // a pool never used in the child is dropped without waiting for the
+                // parent's threads
+                drop(stale);
                 let hits = std::sync::atomic::AtomicUsize::new(0);
                 pool.passes().run(100, &|_| {
                     hits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -391,5 +413,6 @@ mod tests {
         }
         // the parent's pool is still the one it built
         assert_eq!(sum(&pool), 49_995_000);
+        drop(stale);
     }
 }
