@@ -262,11 +262,22 @@ unsafe impl std::alloc::GlobalAlloc for HugeAlloc {
 /// kernel took back reads as zeros. Off with [`LAZY_FREE`] false (for comparisons).
 unsafe fn advise_lazy_free(p: *mut u8, bytes: usize) {
     #[cfg(target_os = "linux")]
-    if LAZY_FREE.load(std::sync::atomic::Ordering::Relaxed) {
-        libc::madvise(p as *mut libc::c_void, bytes, libc::MADV_FREE);
-    }
+    advise_block(p, bytes, libc::MADV_FREE, &LAZY_FREE);
     #[cfg(not(target_os = "linux"))]
     let _ = (p, bytes);
+}
+
+/// `madvise(advice)` on a whole block, where `on` is set.
+#[cfg(target_os = "linux")]
+unsafe fn advise_block(
+    p: *mut u8,
+    bytes: usize,
+    advice: libc::c_int,
+    on: &std::sync::atomic::AtomicBool,
+) {
+    if on.load(std::sync::atomic::Ordering::Relaxed) {
+        libc::madvise(p as *mut libc::c_void, bytes, advice);
+    }
 }
 
 /// Whether freed large blocks are advised as free to reclaim (see [`HugeAlloc`]):
@@ -277,11 +288,33 @@ pub static LAZY_FREE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicB
 /// backed by huge pages as they are first touched).
 unsafe fn advise_fresh(p: *mut u8, bytes: usize) {
     #[cfg(target_os = "linux")]
-    if HUGE_PAGES.load(std::sync::atomic::Ordering::Relaxed) {
-        libc::madvise(p as *mut libc::c_void, bytes, libc::MADV_HUGEPAGE);
-    }
+    advise_block(p, bytes, libc::MADV_HUGEPAGE, &HUGE_PAGES);
     #[cfg(not(target_os = "linux"))]
     let _ = (p, bytes);
+}
+
+/// Tests: run `f` in a forked child (killed by an alarm after `secs`) and assert that it
+/// returned true; `what` names the check in the failure message.
+///
+/// # Safety
+/// As `fork` in a process with other threads: `f` may only do what is safe in such a
+/// child (this crate's tests allocate and start threads there, as a Python
+/// `multiprocessing` worker does).
+#[cfg(all(test, target_os = "linux"))]
+pub(crate) unsafe fn assert_in_forked_child(secs: u32, what: &str, f: impl FnOnce() -> bool) {
+    let child = libc::fork();
+    assert!(child >= 0, "fork failed");
+    if child == 0 {
+        libc::alarm(secs);
+        let ok = f();
+        libc::_exit(if ok { 0 } else { 3 });
+    }
+    let mut status = 0;
+    assert_eq!(libc::waitpid(child, &mut status, 0), child);
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "{what} (child status {status:#x})"
+    );
 }
 
 #[cfg(test)]
@@ -340,23 +373,18 @@ mod tests {
             drop(g);
         });
         rx.recv().unwrap();
-        // SAFETY: the child only allocates and frees a large block, then `_exit`s.
+        // SAFETY: the child only allocates and frees a large block.
         unsafe {
-            let child = libc::fork();
-            assert!(child >= 0, "fork failed");
-            if child == 0 {
-                libc::alarm(10);
-                let l = Layout::from_size_align(8 << 20, 8).unwrap();
-                let p = HugeAlloc.alloc(l);
-                let ok = !p.is_null();
-                HugeAlloc.dealloc(p, l);
-                libc::_exit(if ok { 0 } else { 3 });
-            }
-            let mut status = 0;
-            assert_eq!(libc::waitpid(child, &mut status, 0), child);
-            assert!(
-                libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-                "the child's large allocation did not go through (status {status:#x})"
+            assert_in_forked_child(
+                10,
+                "the child's large allocation did not go through",
+                || {
+                    let l = Layout::from_size_align(8 << 20, 8).unwrap();
+                    let p = HugeAlloc.alloc(l);
+                    let ok = !p.is_null();
+                    HugeAlloc.dealloc(p, l);
+                    ok
+                },
             );
         }
         holder.join().unwrap();

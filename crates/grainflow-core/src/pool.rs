@@ -385,13 +385,9 @@ mod tests {
         let sum = |p: &Pool| p.install(|| (0..10_000u64).into_par_iter().sum::<u64>());
         assert_eq!(sum(&pool), 49_995_000);
         pool.passes().run(4, &|_| {});
-        // SAFETY: the child calls only the pool (which builds threads) and `_exit`;
-        // the parent only waits.
+        // SAFETY: the child only uses and drops pools (which start threads).
         unsafe {
-            let child = libc::fork();
-            assert!(child >= 0, "fork failed");
-            if child == 0 {
-                libc::alarm(20);
+            crate::mem::assert_in_forked_child(20, "the child did not finish its pass", || {
                 // a pool never used in the child is dropped without waiting for the
                 // parent's threads
                 drop(stale);
@@ -399,20 +395,10 @@ mod tests {
                 pool.passes().run(100, &|_| {
                     hits.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 });
-                let ok = sum(&pool) == 49_995_000
-                    && sum(shared()) == 49_995_000
-                    && hits.into_inner() == 100;
-                libc::_exit(if ok { 0 } else { 3 });
-            }
-            let mut status = 0;
-            assert_eq!(libc::waitpid(child, &mut status, 0), child);
-            assert!(
-                libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-                "the child did not finish its pass (status {status:#x})"
-            );
+                sum(&pool) == 49_995_000 && sum(shared()) == 49_995_000 && hits.into_inner() == 100
+            });
         }
         // the parent's pool is still the one it built
         assert_eq!(sum(&pool), 49_995_000);
-        drop(stale);
     }
 }
