@@ -191,9 +191,10 @@ impl Passes {
         let mut spins = 0u32;
         while i.done.load(Acquire) < self.helpers.len() {
             spins += 1;
-            if spins < 1 << 16 {
+            if !spins.is_multiple_of(64) {
                 std::hint::spin_loop();
             } else {
+                // a helper still at work may be waiting for this core
                 std::thread::yield_now();
             }
         }
@@ -253,6 +254,8 @@ fn helper(i: &PassInner, t: usize) {
                 for _ in 0..64 {
                     std::hint::spin_loop();
                 }
+                // let a thread with work have the core (more threads than cores)
+                std::thread::yield_now();
             } else {
                 let mut parked = i.parked.lock().unwrap_or_else(|e| e.into_inner());
                 *parked += 1;
