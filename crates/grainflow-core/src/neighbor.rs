@@ -87,7 +87,7 @@ pub struct NeighborList {
     /// Per pair periodic image code (see [`NeighborList::shifts`]); positions are wrapped
     /// only at rebuilds, so the image of a pair is fixed between rebuilds.
     pub shift: Vec<u8>,
-    /// Shift vectors by code: the displacement of a pair is x_i - x_j - shifts[code];
+    /// Shift vectors by code: the displacement of a pair is `x_i - x_j - shifts[code]`;
     /// code 13 is no shift.
     pub shifts: Vec<V3>,
     /// Reverse index starts, length N + 1: pairs where the particle is the j.
