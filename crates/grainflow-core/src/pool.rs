@@ -384,6 +384,10 @@ mod tests {
     /// remembered its process).
     #[test]
     fn a_pool_runs_in_a_forked_child() {
+        // the process-wide pool made before the fork: another test thread may be making
+        // it at the moment of the fork otherwise, and the child would find it half made
+        // (a lazily made static is not safe across fork while it is being made)
+        let _ = shared().current_num_threads();
         let pool = Pool::new(2).unwrap();
         let stale = Pool::new(2).unwrap();
         stale.passes().run(4, &|_| {});
