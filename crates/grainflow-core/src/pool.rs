@@ -15,20 +15,18 @@ use std::sync::{Arc, Mutex, OnceLock};
 pub struct Pool {
     threads: usize,
     /// The process the threads belong to, the pool, and the helpers of the step
-    /// loop's passes.
-    /// (`None` only while dropped.)
+    /// loop's passes once asked for ([`Pool::passes`]; a pool that only serves
+    /// [`Pool::install`], such as [`shared`], starts none). `None` only while dropped.
     inner: Mutex<Option<Threads>>,
 }
 
-type Threads = (u32, Arc<rayon::ThreadPool>, Arc<Passes>);
+type Threads = (u32, Arc<rayon::ThreadPool>, Option<Arc<Passes>>);
 
 fn build(threads: usize) -> Result<Threads, rayon::ThreadPoolBuildError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let helpers = pool.current_num_threads().saturating_sub(1);
-    let passes = Passes::new(helpers).expect("helper threads for the passes");
-    Ok((std::process::id(), Arc::new(pool), Arc::new(passes)))
+    Ok((std::process::id(), Arc::new(pool), None))
 }
 
 impl Pool {
@@ -45,16 +43,24 @@ impl Pool {
     /// left untouched in the child (dropping it would signal threads that are not
     /// there); it is memory the child does not use.
     pub fn get(&self) -> Arc<rayon::ThreadPool> {
-        self.threads_here().1
+        self.threads_here(|t| t.1.clone())
     }
 
-    /// The helpers of the step loop's passes in this process (rebuilt in a forked child
-    /// as [`Pool::get`]).
+    /// The helpers of the step loop's passes in this process, one fewer than the
+    /// pool's threads: started on the first call (and again in a forked child, as
+    /// [`Pool::get`]).
     pub fn passes(&self) -> Arc<Passes> {
-        self.threads_here().2
+        self.threads_here(|t| {
+            let helpers = t.1.current_num_threads().saturating_sub(1);
+            t.2.get_or_insert_with(|| {
+                Arc::new(Passes::new(helpers).expect("helper threads for the passes"))
+            })
+            .clone()
+        })
     }
 
-    fn threads_here(&self) -> Threads {
+    /// `f` of this process's threads (the parent's replaced in a forked child).
+    fn threads_here<R>(&self, f: impl FnOnce(&mut Threads) -> R) -> R {
         let mut g = self.inner.lock().unwrap_or_else(|e| e.into_inner());
         let t = g.as_mut().expect("a pool in use is not being dropped");
         if t.0 != std::process::id() {
@@ -65,7 +71,7 @@ impl Pool {
             // wait for them (the helpers) or signal them (rayon)
             std::mem::forget(std::mem::replace(t, fresh));
         }
-        t.clone()
+        f(t)
     }
 
     /// Run `f` on the pool's threads (see [`Pool::get`]).

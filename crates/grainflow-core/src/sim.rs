@@ -2231,16 +2231,17 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         }
         // body forces
         let m = mass[k];
+        let inertia = inertia_of(inertia_factor, m, ri);
         f = add(f, scale(g, m));
         if gb > 0.0 {
             f = sub(f, scale(vi, gb * m));
-            t = sub(t, scale(wi, gb * inertia_of(inertia_factor, m, ri)));
+            t = sub(t, scale(wi, gb * inertia));
         }
         fo[k] = f;
         to[k] = t;
         if let Some((half, open)) = kick {
             let im = inv_mass[k];
-            let ii = inv_inertia_of(im, inertia_of(inertia_factor, mass[k], ri));
+            let ii = inv_inertia_of(im, inertia);
             // worked on in registers and stored once: a store of single
             // components read back as a pair stalls (no store forwarding)
             let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);

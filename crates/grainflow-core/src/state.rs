@@ -41,6 +41,12 @@ pub struct ParticleSet {
 }
 
 impl ParticleSet {
+    /// The moment of inertia of slot `k` (kg m^2).
+    #[inline]
+    pub fn inertia(&self, k: usize) -> f64 {
+        inertia_of(self.inertia_factor, self.mass[k], self.radius[k])
+    }
+
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.id.len()
@@ -105,19 +111,5 @@ pub fn inv_inertia_of(inv_mass: f64, inertia: f64) -> f64 {
         0.0
     } else {
         1.0 / inertia
-    }
-}
-
-impl ParticleSet {
-    /// The moment of inertia of slot `k` (kg m^2).
-    #[inline]
-    pub fn inertia(&self, k: usize) -> f64 {
-        inertia_of(self.inertia_factor, self.mass[k], self.radius[k])
-    }
-
-    /// `1 / inertia` of slot `k`, 0 for a frozen particle.
-    #[inline]
-    pub fn inv_inertia(&self, k: usize) -> f64 {
-        inv_inertia_of(self.inv_mass[k], self.inertia(k))
     }
 }
