@@ -81,11 +81,11 @@ class Engine:
         worker count (0 = all cores); results do not depend on it.
 
         Raises:
-            RuntimeError: bad header (not ``GFCKPT05``) or undecodable bytes.
+            RuntimeError: bad header (not ``GFCKPT07``) or undecodable bytes.
         """
 
     def checkpoint(self) -> bytes:
-        """The whole engine state as bytes: the magic ``GFCKPT05`` then bincode.
+        """The whole engine state as bytes: the magic ``GFCKPT07`` then bincode.
 
         This includes particles, neighbour list with contact history, walls, step,
         time, dt and the configuration (as JSON text).

@@ -215,6 +215,7 @@ def parse_scenario(
 
     nb = top.table("neighbor", {})
     skin = nb.number("skin", None, positive=True)
+    compact = nb.boolean("compact", False)
     nb.finish()
     gr = top.table("gravity", {})
     g = gr.vector("acceleration", dim, [0.0, 0.0, 0.0])
@@ -229,6 +230,7 @@ def parse_scenario(
         background_damping=gamma_b,
         dt=None if dt == "auto" else dt,
         skin=skin,
+        compact_pairs=compact,
         threads=threads,
         seed=seed,
         max_initial_overlap=max_ov,

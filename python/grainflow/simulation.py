@@ -82,6 +82,11 @@ class Simulation:
         background_damping: gamma_b (1/s): force -gamma_b m v and torque -gamma_b I w.
         dt: time step (s) or ``None``/"auto" for 1/50 of the shortest contact time.
         skin: Verlet skin (m), default 0.2 times the smallest radius.
+        compact_pairs: the compact pair layout (``[neighbor] compact``): pairs within a
+            block of 512 neighbouring particles keep no force slot, which saves memory
+            (about 16 % on a dense bed) for a little more arithmetic per contact; the
+            contact forces that observers read for those pairs are evaluated again at
+            the current state.
         threads: worker threads, 0 = all cores. Results do not depend on it.
         seed: seed of the random placement.
         max_initial_overlap: largest accepted initial overlap / smaller radius.
@@ -98,6 +103,7 @@ class Simulation:
         background_damping: float = 0.0,
         dt: float | str | None = None,
         skin: float | None = None,
+        compact_pairs: bool = False,
         threads: int = 0,
         seed: int = 1,
         max_initial_overlap: float = 0.05,
@@ -123,6 +129,7 @@ class Simulation:
             raise ScenarioError("dt", dt, 'must be a number (s) or "auto"')
         self._dt = None if dt is None else float(dt)
         self._skin = skin
+        self._compact_pairs = bool(compact_pairs)
         self._threads = int(threads)
         self._max_initial_overlap = float(max_initial_overlap)
         self.rng = np.random.default_rng(seed)
@@ -623,6 +630,7 @@ class Simulation:
             "walls": self.walls,
             "dt": self._dt,
             "skin": self._skin,
+            "compact_pairs": self._compact_pairs,
             "max_initial_overlap": self._max_initial_overlap,
             "threads": self._threads,
         }
@@ -848,6 +856,7 @@ class Simulation:
             background_damping=c["background_damping"],
             dt=c["dt"],
             skin=c["skin"],
+            compact_pairs=c.get("compact_pairs", False),
             threads=c["threads"] if threads is None else threads,
             seed=meta["seed"],
             max_initial_overlap=c["max_initial_overlap"],

@@ -11,7 +11,9 @@ use crate::sim::Engine;
 /// where a law uses it.
 /// Version 05: no per-pair `[R*, m*]` (computed per contact, `neighbor::reduced_pair`).
 /// Version 06: no per-particle moments of inertia (`ParticleSet::inertia_factor`).
-const MAGIC: &[u8; 8] = b"GFCKPT06";
+/// Version 07: local adds (`NeighborList::local_adds`: pairs within a block of rows
+/// without a slot).
+const MAGIC: &[u8; 8] = b"GFCKPT07";
 
 impl Engine {
     /// Serialise the whole state.

@@ -284,6 +284,11 @@ pub struct EngineConfig {
     /// Verlet skin (m); `None` = 0.2 times the smallest radius.
     #[serde(default)]
     pub skin: Option<f64>,
+    /// The compact pair layout (`[neighbor] compact`): the pairs within a block of rows
+    /// keep no force slot (see `neighbor::NeighborList::local_adds`); less memory, a
+    /// little more arithmetic per contact.
+    #[serde(default)]
+    pub compact_pairs: bool,
     /// Largest initial overlap accepted, as a fraction of the smaller radius.
     #[serde(default = "default_overlap")]
     pub max_initial_overlap: f64,

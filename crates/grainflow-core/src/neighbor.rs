@@ -21,6 +21,23 @@ pub struct PairData {
     pub cross: V3,
 }
 
+/// Rows per block of the pair pass and the gather (a block is one task of a pass).
+pub const CHUNK: usize = 512;
+
+/// [`NeighborList::rev_pos`] of a pair within one block of rows ([`is_local`]): it has
+/// no slot in [`NeighborList::pairs`].
+pub const LOCAL: u32 = u32::MAX;
+
+/// Whether the pair (i, j), `i < j`, lies within one block of [`CHUNK`] rows. With
+/// [`NeighborList::local_adds`] the pair pass then adds the pair's force and `n x F_t` to
+/// j's sums itself (the block's rows run in order on one thread, so j's sums receive
+/// them in row order for any thread count), and the pair has no reverse slot: only
+/// pairs between blocks go through [`NeighborList::pairs`] to the gather.
+#[inline(always)]
+pub fn is_local(i: usize, j: usize) -> bool {
+    i / CHUNK == j / CHUNK
+}
+
 /// `[R*, m*]` of the pair (i, j): the effective radius `R_i R_j / (R_i + R_j)` and the
 /// reduced mass `1 / (1/m_i + 1/m_j)` (a frozen particle has `1/m = 0`, so it counts as
 /// infinite mass; for two frozen particles `m_i m_j / (m_i + m_j)`). Computed per contact
@@ -51,13 +68,16 @@ pub struct NeighborList {
     pub row_start: Vec<u32>,
     /// Neighbour slot of each pair (j > i).
     pub j: Vec<u32>,
-    /// Per pair forces, stored in **reverse-index order** (slot `rev_pos[k]` for list
-    /// pair k), so that the gather pass reads each particle's j-side pairs in sequence.
+    /// Forces of the pairs between blocks of rows ([`is_local`] false), stored in
+    /// **reverse-index order** (slot `rev_pos[k]` for list pair k), so that the gather
+    /// pass reads each particle's j-side pairs in sequence.
     pub pairs: Vec<PairData>,
-    /// Position in the reverse index of list pair k.
+    /// Position in the reverse index of list pair k; [`LOCAL`] for a pair within a
+    /// block (no slot).
     #[serde(default)]
     pub rev_pos: Vec<u32>,
-    /// Per list pair: whether it left a force in `pairs` at the last evaluation.
+    /// Per list pair: whether it was touching (or pulled) at the last evaluation: its
+    /// force is then to be cleared when it ends.
     #[serde(default)]
     pub touched: Vec<bool>,
     /// Per pair tangential history: displacement of i relative to j in the tangent
@@ -90,7 +110,8 @@ pub struct NeighborList {
     /// Shift vectors by code: the displacement of a pair is `x_i - x_j - shifts[code]`;
     /// code 13 is no shift.
     pub shifts: Vec<V3>,
-    /// Reverse index starts, length N + 1: pairs where the particle is the j.
+    /// Reverse index starts, length N + 1: pairs between blocks where the particle is
+    /// the j.
     pub rev_start: Vec<u32>,
     /// Pair indices of the reverse index; kept only with rolling/twisting couples
     /// (empty otherwise: `rev_pos` is all the pair pass needs).
@@ -99,6 +120,15 @@ pub struct NeighborList {
     pub ref_pos: Vec<V3>,
     /// Number of builds so far.
     pub builds: u64,
+    /// Local adds, the compact pair layout (`EngineConfig::compact_pairs`, set before
+    /// the first build): the pairs within a block of rows ([`is_local`]) are added to
+    /// their j's sums by the pair pass and have no slot in `pairs`, which then holds the
+    /// pairs between blocks only. Less memory (the 1e6 scaling bed: 383 against 458 B per
+    /// particle) for a little more arithmetic per contact, in the scalar pass only (the
+    /// lane pass writes every slot). The same forces up to the order of their sums: the
+    /// same bits for any thread count, not the same bits as the full layout.
+    #[serde(default)]
+    pub local_adds: bool,
     /// Per step of eight list entries (entries `8 s..8 s + 8`): the row of its first
     /// entry. With [`NeighborList::row_delta`], the lane pass scans the list eight
     /// entries at a time across rows. Not stored in checkpoints (see
@@ -540,7 +570,6 @@ impl NeighborList {
         // slots of particles added since the last build are >= n_old: no history
         let n_old = old_start.len().saturating_sub(1);
         let have_old = n_old > 0;
-        let pairs = vec![PairData::default(); total as usize];
         let mut hist = vec![[0.0; 3]; total as usize];
         let mut hist_s = vec![0.0; if self.with_scalar { total as usize } else { 0 }];
         let old_roll = std::mem::take(&mut self.roll_hist);
@@ -619,24 +648,35 @@ impl NeighborList {
                 });
             }
         }
-        // reverse index
+        // reverse index, with local adds of the pairs whose j lies beyond i's chunk only
+        // (the pair pass adds a pair within one chunk to j's sums directly: `is_local`)
+        let local_adds = self.local_adds;
+        let is_local = |i: usize, j: usize| local_adds && is_local(i, j);
         let mut rev_count = vec![0u32; n + 1];
-        for &j in &jv {
-            rev_count[j as usize + 1] += 1;
+        for i in 0..n {
+            for &j in &jv[row_start[i] as usize..row_start[i + 1] as usize] {
+                if !is_local(i, j as usize) {
+                    rev_count[j as usize + 1] += 1;
+                }
+            }
         }
         for i in 0..n {
             rev_count[i + 1] += rev_count[i];
         }
         let rev_start = rev_count.clone();
-        // rev_pos for every law; rev_pair (its inverse) only where the gather needs it,
-        // for the per-pair couples
-        let mut rev_pos = vec![0u32; total as usize];
-        let mut rev_pair = vec![0u32; if self.with_couples { total as usize } else { 0 }];
+        let slots = rev_start[n] as usize;
+        // rev_pos for every law (`LOCAL` for a pair within a chunk); rev_pair (its
+        // inverse) only where the gather needs it, for the per-pair couples
+        let mut rev_pos = vec![LOCAL; total as usize];
+        let mut rev_pair = vec![0u32; if self.with_couples { slots } else { 0 }];
         {
             let mut fill = rev_count;
             for i in 0..n {
                 for k in row_start[i]..row_start[i + 1] {
                     let j = jv[k as usize] as usize;
+                    if is_local(i, j) {
+                        continue;
+                    }
                     rev_pos[k as usize] = fill[j];
                     if self.with_couples {
                         rev_pair[fill[j] as usize] = k;
@@ -645,6 +685,7 @@ impl NeighborList {
                 }
             }
         }
+        let pairs = vec![PairData::default(); slots];
         let half = domain.len.map(|l| 0.5 * l);
         let periodic = domain.periodic;
         let shift: Vec<u8> = (0..n)

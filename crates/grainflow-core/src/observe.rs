@@ -141,6 +141,75 @@ impl<'a> BlockOut<'a> {
 }
 
 impl Engine {
+    /// The force on i from j of list pair `k` (row i) of the last evaluation: its slot
+    /// where the pair has one, else (a pair within a block under
+    /// [`crate::neighbor::NeighborList::local_adds`], whose force went straight into
+    /// j's sums) the pair pass's code evaluated again at the current state, with the
+    /// stored history and no increment (as the set-up evaluation): the positions are
+    /// those of the last evaluation, the velocities and spins those at the end of its
+    /// step rather than at its half kick.
+    pub(crate) fn pair_force(&self, i: usize, k: usize) -> V3 {
+        let nl = &self.nlist;
+        let sa = nl.rev_pos[k];
+        if sa != crate::neighbor::LOCAL {
+            return nl.pairs[sa as usize].force;
+        }
+        let p = &self.particles;
+        let j = nl.j[k] as usize;
+        let mut dx = sub(p.pos[i], p.pos[j]);
+        let sh = nl.shift[k];
+        if sh != crate::neighbor::NeighborList::NO_SHIFT {
+            dx = sub(dx, nl.shifts[sh as usize]);
+        }
+        let r2 = norm2(dx);
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let rs = ri + rj;
+        let rr = rs + nl.reach;
+        if r2 >= rr * rr {
+            return [0.0; 3];
+        }
+        let [reff, meff] = crate::neighbor::reduced_pair(
+            ri,
+            rj,
+            (p.inv_mass[i], p.inv_mass[j]),
+            (p.mass[i], p.mass[j]),
+        );
+        let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
+        let r = r2.sqrt();
+        let u = 1.0 / r;
+        let nrm = scale(dx, u);
+        let delta = rs - r;
+        let mut h = nl.hist_at(k);
+        if delta <= 0.0 {
+            let held = nl.with_scalar && h[3] > 0.0;
+            let (fa, _) = contact::apart(law, delta, reff, held);
+            return scale(nrm, -fa);
+        }
+        let v = crate::sim::contact_velocity(
+            (p.vel[i], p.vel[j], p.omega[i], p.omega[j]),
+            (ri, rj),
+            dx,
+            u,
+            nrm,
+        );
+        let frac_d = if nl.with_frac {
+            contact::fractional_derivative(&self.frac_b, self.frac_scale, &nl.frac_hist[k], delta)
+        } else {
+            0.0
+        };
+        let xi = match law.tangential {
+            crate::config::TangentialKind::LinearHistory | crate::config::TangentialKind::Mindlin => {
+                contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2)
+            }
+            _ => [0.0; 3],
+        };
+        let mut cf = contact::evaluate_kinds(law, delta, xi, v, meff, reff, &mut h, 0.0, frac_d);
+        if nl.reach > 0.0 {
+            cf.fn_mag -= contact::attraction(law, 0.0, reff, true).0;
+        }
+        add(scale(nrm, cf.fn_mag), cf.ft)
+    }
+
     /// Run `f` in the engine's thread pool (or on this thread without one).
     fn in_pool<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
         match &self.pool {
@@ -208,7 +277,7 @@ impl Engine {
                             // the pull of a capillary bridge or van der Waals on a pair
                             // apart, which counts in the stress, not as a contact; a pair
                             // apart and free has none (and adds nothing)
-                            let f = nl.pairs[nl.rev_pos[k] as usize].force;
+                            let f = self.pair_force(i, k);
                             let (ri, rj) = (p.radius[i], p.radius[j]);
                             let l = self.domain.delta(p.pos[i], p.pos[j]);
                             if f != [0.0; 3] {
@@ -373,7 +442,7 @@ impl Engine {
                     for i in rows(b) {
                         touching(i, &mut |k, j, l, r, delta| {
                             let nrm = scale(l, 1.0 / r);
-                            let f = nl.pairs[nl.rev_pos[k] as usize].force;
+                            let f = self.pair_force(i, k);
                             let fnv = scale(nrm, dot(f, nrm));
                             o.i[q].write(p.id[i]);
                             o.j[q].write(p.id[j] as i64);

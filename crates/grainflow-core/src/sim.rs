@@ -23,7 +23,7 @@ pub const DT_SPRING_AUTO_FRACTION: f64 = 1.0 / 20.0;
 /// per half period, 2.5 times below the stability limit of velocity Verlet, 2/omega).
 pub const DT_SPRING_MAX_FRACTION: f64 = 1.0 / 4.0;
 /// Particles per parallel work item (fixed, so results do not depend on threads).
-const CHUNK: usize = 512;
+use crate::neighbor::{CHUNK, LOCAL};
 
 /// Particles to add, as parallel arrays.
 #[derive(Debug, Clone, Default)]
@@ -741,6 +741,7 @@ impl Engine {
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
         let skin = self.config.skin.unwrap_or(0.2 * rmin.min(rmax));
         self.nlist.skin = skin;
+        self.nlist.local_adds = self.config.compact_pairs;
         let reach = self
             .table
             .iter()
@@ -950,7 +951,8 @@ impl Engine {
     /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
     /// implements: Hertz (either damping term) with Mindlin, or the linear spring-dashpot
     /// with the linear history spring; one material, no reach, no rolling, twisting or
-    /// fractional state; and the pass does not prefetch (the bed's
+    /// fractional state; the list has every pair's slot (no
+    /// [`NeighborList::local_adds`]); and the pass does not prefetch (the bed's
     /// list window fits the cache, [`NeighborList::prefetch_pays`]). The set-up
     /// evaluation, which does not advance the history, always takes the scalar pass.
     pub fn lanes_apply(&self) -> bool {
@@ -967,6 +969,8 @@ impl Engine {
             && !nl.with_frac
             && !nl.with_scalar
             && lanes_fit(self.particles.len(), nl.j.len())
+            // the lane pass writes every pair's slot
+            && !nl.local_adds
             // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
             // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass)
             && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays())
@@ -1053,6 +1057,7 @@ impl Engine {
                 shifts,
                 reach: nl.reach,
                 prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
+                local_adds: nl.local_adds,
                 rev_pos,
                 pairs_ptr,
                 frac_b: &self.frac_b,
@@ -1472,6 +1477,8 @@ pub(crate) struct PairCtx<'a> {
     pub(crate) reach: f64,
     /// Prefetch partners and reverse slots [`PREFETCH_AHEAD`] entries ahead.
     pub(crate) prefetch: bool,
+    /// The list's [`NeighborList::local_adds`].
+    pub(crate) local_adds: bool,
     pub(crate) rev_pos: &'a [u32],
     pub(crate) pairs_ptr: Shared<PairData>,
     pub(crate) frac_b: &'a [f64],
@@ -1603,20 +1610,33 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         shifts,
         reach,
         prefetch,
+        local_adds,
         rev_pos,
         pairs_ptr,
         frac_b,
         frac_scale,
         ..
     } = *ctx;
-    // SAFETY (all writes through `pairs_ptr` below): `rev_pos` is a bijection from list
-    // pairs onto reverse slots, and each list pair belongs to exactly one chunk, so no two
-    // threads write the same slot; nothing reads `pairs` during this pass.
+    // SAFETY (all writes through `pairs_ptr` below): `rev_pos` maps the list pairs
+    // between blocks one to one onto reverse slots, and each list pair belongs to
+    // exactly one chunk, so no two threads write the same slot; nothing reads `pairs`
+    // during this pass.
     let write = |k: usize, pd: PairData| unsafe {
         *pairs_ptr.0.add(*rev_pos.get_unchecked(k) as usize) = pd;
     };
     let last = (first + CHUNK).min(n);
     let base = row_start[first] as usize;
+    // with local adds the rows' sums start at zero: a pair within the chunk (`LOCAL`)
+    // adds its force and `n x F_t` to j's sums here, before j's own row adds its pairs
+    let mut spare = [([0.0; 3], [0.0; 3]); 8];
+    let mut spare_slot = PairData::default();
+    if local_adds {
+        fsums[..last - first].fill([0.0; 3]);
+        csums[..last - first].fill([0.0; 3]);
+        if let Some((_, _, rc)) = cpl.as_mut() {
+            rc[..last - first].fill([0.0; 3]);
+        }
+    }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = prefetch;
     for i in first..last {
@@ -1644,7 +1664,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 // the arrays (a slot of pairs, a particle of the state) reads nothing.
                 unsafe {
                     let (sa, ja) = (*rev_pos.get_unchecked(ka), *jv.get_unchecked(ka));
-                    _mm_prefetch::<_MM_HINT_T0>(pairs_ptr.0.add(sa as usize) as *const i8);
+                    if sa != LOCAL {
+                        _mm_prefetch::<_MM_HINT_T0>(pairs_ptr.0.add(sa as usize) as *const i8);
+                    }
                     _mm_prefetch::<_MM_HINT_T0>(vel.as_ptr().add(ja as usize) as *const i8);
                     _mm_prefetch::<_MM_HINT_T0>(omega.as_ptr().add(ja as usize) as *const i8);
                     _mm_prefetch::<_MM_HINT_T0>(pos.as_ptr().add(ja as usize) as *const i8);
@@ -1661,6 +1683,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 )
             };
             debug_assert!(j < n);
+            // SAFETY: as above (rev_pos has the list's length)
+            let local = unsafe { *rev_pos.get_unchecked(k) } == LOCAL;
+            debug_assert!(local == (local_adds && crate::neighbor::is_local(i, j)));
             // SAFETY: list entries are slots of existing particles (< n),
             // an invariant of NeighborList::rebuild.
             let (xj, rj) = unsafe { (*pos.get_unchecked(j), *radius.get_unchecked(j)) };
@@ -1680,7 +1705,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                     if let Some(s) = hs.as_mut() {
                         s[q] = 0.0;
                     }
-                    write(k, PairData::default());
+                    if !local {
+                        write(k, PairData::default());
+                    }
                 }
                 if let Some((rh, cp, _)) = cpl.as_mut() {
                     rh[q] = [0.0; 4];
@@ -1730,7 +1757,13 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                     cross: [0.0; 3],
                 };
                 *tch = true;
-                write(k, pd);
+                if local {
+                    // the zero n x F_t too, as the lane pass
+                    fsums[j - first] = sub(fsums[j - first], pd.force);
+                    csums[j - first] = add(csums[j - first], pd.cross);
+                } else {
+                    write(k, pd);
+                }
                 fsum = add(fsum, pd.force);
                 if let Some((rh, cp, _)) = cpl.as_mut() {
                     rh[q] = [0.0; 4];
@@ -1786,10 +1819,28 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 cross: cross(nrm, cf.ft),
             };
             *tch = true;
-            write(k, pd);
+            if local_adds {
+                // without a branch (whether a pair is local follows no pattern the
+                // predictor learns): a local pair adds onto j's sums and writes its slot
+                // to a spare one, a pair between chunks adds onto a spare row
+                use std::hint::select_unpredictable as pick;
+                let jl = pick(local, j - first, usize::MAX);
+                // SAFETY: j - first < last - first for a local pair (is_local); the
+                // slot as in `write`, and the spares are this call's own
+                unsafe {
+                    let fj = pick(local, fsums.as_mut_ptr().wrapping_add(jl), &raw mut spare[k & 7].0);
+                    let cj = pick(local, csums.as_mut_ptr().wrapping_add(jl), &raw mut spare[k & 7].1);
+                    *fj = sub(*fj, pd.force);
+                    *cj = add(*cj, pd.cross);
+                    let sa = *rev_pos.get_unchecked(k) as usize;
+                    *pick(local, &raw mut spare_slot, pairs_ptr.0.wrapping_add(sa)) = pd;
+                }
+            } else {
+                write(k, pd);
+            }
             fsum = add(fsum, pd.force);
             csum = add(csum, pd.cross);
-            if let Some((rh, cp, _)) = cpl.as_mut() {
+            if let Some((rh, cp, rc)) = cpl.as_mut() {
                 let mut hr = rh[q];
                 let m = contact::couple(law, nrm, sub(wi, wj), reff, cf.f_rep, &mut hr, dt);
                 if update_history {
@@ -1797,12 +1848,24 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 }
                 cp[q] = m;
                 msum = add(msum, m);
+                if local {
+                    rc[j - first] = sub(rc[j - first], m);
+                }
             }
         }
-        fsums[i - first] = fsum;
-        csums[i - first] = csum;
-        if let Some((_, _, rc)) = cpl.as_mut() {
-            rc[i - first] = msum;
+        if local_adds {
+            // what the chunk's earlier rows added, plus the row's own pairs
+            fsums[i - first] = add(fsums[i - first], fsum);
+            csums[i - first] = add(csums[i - first], csum);
+            if let Some((_, _, rc)) = cpl.as_mut() {
+                rc[i - first] = add(rc[i - first], msum);
+            }
+        } else {
+            fsums[i - first] = fsum;
+            csums[i - first] = csum;
+            if let Some((_, _, rc)) = cpl.as_mut() {
+                rc[i - first] = msum;
+            }
         }
     }
 }

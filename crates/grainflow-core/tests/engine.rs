@@ -38,6 +38,7 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
         walls: vec![],
         dt: None,
         skin: None,
+        compact_pairs: false,
         max_initial_overlap: 0.05,
         threads: 1,
     }
@@ -695,4 +696,129 @@ fn lane_scan_across_empty_rows_matches_the_scalar_pass() {
     assert_eq!(on.particles.vel, off.particles.vel);
     assert_eq!(on.particles.omega, off.particles.omega);
     assert_eq!(on.nlist.hist, off.nlist.hist);
+}
+
+/// issue 4: the compact pair layout (`compact_pairs`, `NeighborList::local_adds`): the
+/// pair pass adds a pair within one block of rows to j's sums itself and stores no slot
+/// for it. On a bed of 4096 (eight blocks), for three laws (Hertz +
+/// Mindlin, the same with a rolling spring, which has per-pair couples, and Hertz with
+/// a capillary bridge, which pulls pairs apart): the same bits on 1, 2 and 3 threads and
+/// across a restart; the same motion as with every slot, up to the order of the force
+/// sums; fewer slots; and the observers' forces of the pairs without a slot (evaluated
+/// again at the current state) close to the forces the step used.
+#[test]
+fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
+    let (m, a) = (16usize, 1.0e-3);
+    let make = |law: u8, local: bool, threads: usize| {
+        let l = m as f64 * a;
+        let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
+        c.gravity = [0.0, 0.0, -9.81];
+        c.contact.stiffness = Some(7.3e7);
+        c.contact.restitution = None;
+        c.contact.damping = Some(2.0e5);
+        c.contact.tangential = TangentialKind::Mindlin;
+        c.contact.tangential_stiffness = Some(2.1e7);
+        c.contact.tangential_damping = Some(1.0e5);
+        if law == 1 {
+            c.contact.rolling = RollingKind::Spring;
+            c.contact.rolling_friction = 0.1;
+            c.contact.rolling_stiffness = Some(1e-5);
+        }
+        if law == 2 {
+            c.contact.surface_tension = Some(0.072);
+            c.contact.contact_angle = Some(0.0);
+            c.contact.bridge_volume = Some(1e-12);
+        }
+        c.walls = vec![floor()];
+        c.threads = threads;
+        c.compact_pairs = local;
+        let mut e = Engine::new(c).unwrap();
+        let np = lattice((m, m, a, 1e-5), 5, |s, [_, _, z]| {
+            let r = a * (0.5002 - 0.0006 * lcg(s));
+            let v = [0.2 * (lcg(s) - 0.5), 0.2 * (lcg(s) - 0.5), -0.1];
+            (r, v, z == 0)
+        });
+        e.add_particles(np).unwrap();
+        e
+    };
+    for law in [0u8, 1, 2] {
+        let mut full = make(law, false, 1);
+        let mut loc = make(law, true, 1);
+        full.run_steps(1).unwrap();
+        loc.run_steps(1).unwrap();
+        assert!(loc.nlist.local_adds && !full.nlist.local_adds);
+        assert_eq!(full.nlist.couples.is_empty(), law != 1);
+        assert_eq!(full.nlist.reach > 0.0, law == 2);
+        // the slots left: the pairs between blocks only (here about half of them)
+        let cross = (0..loc.particles.len())
+            .flat_map(|i| {
+                let nl = &loc.nlist;
+                (nl.row_start[i]..nl.row_start[i + 1]).map(move |k| (i, nl.j[k as usize]))
+            })
+            .filter(|&(i, j)| i / 512 != j as usize / 512)
+            .count();
+        assert_eq!(loc.nlist.pairs.len(), cross);
+        assert_eq!(full.nlist.pairs.len(), full.nlist.j.len());
+        eprintln!("law {law}: {cross} of {} pairs between blocks", full.nlist.j.len());
+        assert!(cross > 0 && 4 * cross < 3 * full.nlist.j.len());
+        assert!(loc.memory_bytes() < full.memory_bytes());
+        // one evaluation: the same forces up to the order of the sums
+        let fmax = full.particles.force.iter().map(|f| f[2].abs()).fold(0.0, f64::max);
+        for (x, y) in full.particles.force.iter().zip(&loc.particles.force) {
+            for c in 0..3 {
+                assert!((x[c] - y[c]).abs() <= 1e-12 * fmax, "{x:?} {y:?}");
+            }
+        }
+        // the observers: the step's forces (slots) against those evaluated again at the
+        // current state, which differ by the damping of the half kick's velocity change
+        let (o1, o2) = (full.observables(), loc.observables());
+        assert_eq!(o1.contact_count, o2.contact_count);
+        assert!(o1.contact_count > 2000, "{}", o1.contact_count);
+        let dp = (o1.pressure - o2.pressure).abs() / o1.pressure.abs();
+        eprintln!("law {law}: pressure {:.6e} Pa, evaluated again {dp:.1e} apart", o1.pressure);
+        assert!(o1.pressure != 0.0 && dp < 1e-5);
+        let (c1, c2) = (full.contacts(), loc.contacts());
+        assert_eq!(c1.i, c2.i);
+        let fn_max = c1.force_normal.iter().map(|f| norm(*f)).fold(0.0, f64::max);
+        for (x, y) in c1.force_normal.iter().zip(&c2.force_normal) {
+            assert!(norm(sub(*x, *y)) < 1e-3 * fn_max);
+        }
+        // a while on: the same motion up to rounding
+        full.run_steps(300).unwrap();
+        loc.run_steps(300).unwrap();
+        let dmax = full
+            .particles
+            .pos
+            .iter()
+            .zip(&loc.particles.pos)
+            .map(|(x, y)| norm(sub(*x, *y)))
+            .fold(0.0, f64::max);
+        eprintln!("law {law}: positions apart by {dmax:.1e} m after 300 steps");
+        assert!(dmax < 1e-12 * a, "law {law}: positions apart by {dmax} m");
+        // the same bits for any thread count, and across a restart
+        let mut reference = make(law, true, 1);
+        reference.run_steps(301).unwrap();
+        assert_eq!(reference.particles.pos, loc.particles.pos);
+        for threads in [2, 3] {
+            let mut e = make(law, true, threads);
+            e.run_steps(150).unwrap();
+            let bytes = e.to_checkpoint().unwrap();
+            let mut e = Engine::from_checkpoint(&bytes, threads).unwrap();
+            assert!(e.nlist.local_adds);
+            e.run_steps(151).unwrap();
+            assert_eq!(reference.particles.pos, e.particles.pos);
+            assert_eq!(reference.particles.vel, e.particles.vel);
+            assert_eq!(reference.particles.omega, e.particles.omega);
+            assert_eq!(reference.nlist.hist, e.nlist.hist);
+            assert_eq!(reference.observables(), e.observables());
+        }
+    }
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }

@@ -188,6 +188,23 @@ pub fn evaluate(
     let v = (vn, sub(vrel, scale(n, vn)));
     // the tangential history rotated about the normal (zero for the laws without one)
     let xi = tangential::spring::rotate(hist_t(hist), n);
+    evaluate_kinds(law, delta, xi, v, m_eff, r_eff, hist, dt, frac_d)
+}
+
+/// [`evaluate_k`] for the law's kinds, chosen at run time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_kinds(
+    law: &PairLaw,
+    delta: f64,
+    xi: V3,
+    v: (f64, V3),
+    m_eff: f64,
+    r_eff: f64,
+    hist: &mut Hist,
+    dt: f64,
+    frac_d: f64,
+) -> ContactForce {
     macro_rules! go {
         ($nk:expr) => {
             match law.tangential {
