@@ -19,7 +19,7 @@ Each window holds the list builds that the settling stack triggers (one, at step
 every size); their share of the window is printed beside the cost, from the engine's
 ``rebuild`` timer.
 
-    python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
+    python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1] [--compact | --no-compact]
                             [--peers | --no-peers]
 """
 
@@ -84,14 +84,14 @@ def _vm_kb(field: str) -> int:
     raise KeyError(field)
 
 
-def probe_memory(n: int, threads: int, steps: int) -> None:
+def probe_memory(n: int, threads: int, steps: int, compact: bool | None = None) -> None:
     """In a fresh process: the bed of ``n`` particles through the measured window (10
     warm-up steps and ``steps`` more, one list build on the way), then print the
     process's peak resident memory, the peak before the bed was made (the interpreter
     with numpy and grainflow loaded), the engine's arrays and the memory the kernel may
     take back (``LazyFree``: freed blocks kept for the next list build), as JSON."""
     start = _vm_kb("VmHWM")
-    sim = bed(n, threads)
+    sim = bed(n, threads, compact)
     sim.prepare()
     sim.run_steps(10 + steps)
     lazy = 0
@@ -113,12 +113,16 @@ def probe_memory(n: int, threads: int, steps: int) -> None:
     )
 
 
-def grainflow_memory(n: int, threads: int, steps: int) -> dict | None:
+def grainflow_memory(
+    n: int, threads: int, steps: int, compact: bool | None = None
+) -> dict | None:
     """:func:`probe_memory` in a child process (a process's peak memory is its own)."""
     if not Path("/proc/self/status").exists():
         return None
     cmd = [sys.executable, str(Path(__file__).resolve()), "--probe-memory", str(n)]
     cmd += ["--threads", str(threads), "--steps", str(steps)]
+    if compact is not None:
+        cmd.append("--compact" if compact else "--no-compact")
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         print(f"[scaling] memory probe for N={n} failed: {res.stderr[-500:]}")
@@ -126,7 +130,7 @@ def grainflow_memory(n: int, threads: int, steps: int) -> dict | None:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
-def bed(n: int, threads: int) -> Simulation:
+def bed(n: int, threads: int, compact: bool | None = None) -> Simulation:
     d = 1e-3
     a = 0.99 * d
     layers = 10
@@ -141,6 +145,7 @@ def bed(n: int, threads: int) -> Simulation:
         dt=2.5e-6,
         skin=2e-4,
         threads=threads,
+        compact_pairs=compact,
     )
     sim.add_material("bead", 2500.0, 1e8, 0.3)
     sim.set_contact(
@@ -172,6 +177,13 @@ def main() -> None:
     )
     ap.add_argument("--max-repeat", type=int, default=20)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument(
+        "--compact",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="grainflow with the compact pair layout on every bed (--compact), on none "
+        "(--no-compact), or from 200,000 particles (the default)",
+    )
     ap.add_argument("--png", default=str(HERE / "scaling.png"))
     have_peer = any(peers.find_executable(peers.PEERS[k].executable) for k in PEER_KEYS)
     ap.add_argument("--peers", action=argparse.BooleanOptionalAction, default=have_peer)
@@ -185,7 +197,7 @@ def main() -> None:
     ap.add_argument("--probe-memory", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.probe_memory is not None:
-        probe_memory(args.probe_memory, args.threads, args.steps)
+        probe_memory(args.probe_memory, args.threads, args.steps, args.compact)
         return
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
@@ -202,11 +214,11 @@ def main() -> None:
                     repeat,
                     peer_rss if args.memory else None,
                 )
-        gf_mem = grainflow_memory(n, args.threads, steps) if args.memory else None
+        gf_mem = grainflow_memory(n, args.threads, steps, args.compact) if args.memory else None
         t = float("inf")
         t_build = 0.0
         for _ in range(repeat):
-            sim = bed(n, args.threads)
+            sim = bed(n, args.threads, args.compact)
             sim.prepare()
             sim.run_steps(10)  # warm up
             b0 = sim.engine.timers()["rebuild"]
@@ -309,7 +321,8 @@ def main() -> None:
         [r["n"] for r in rows],
         [r["ps"] for r in rows],
         "o-",
-        label=f"grainflow, {args.threads} thread(s)",
+        label=f"grainflow, {args.threads} thread(s)"
+        + {None: "", True: ", compact", False: ", full layout"}[args.compact],
     )
     for key in PEER_KEYS:
         pts = [(r["n"], r["peers"][key]) for r in rows if key in r["peers"]]

@@ -76,6 +76,8 @@ class _Table:
 
     def boolean(self, k: str, default: Any = _MISSING) -> Any:
         v = self.raw(k, default)
+        if v is None and default is None:
+            return None
         if not isinstance(v, bool):
             raise ScenarioError(self.key(k), v, "must be true or false")
         return v
@@ -215,7 +217,7 @@ def parse_scenario(
 
     nb = top.table("neighbor", {})
     skin = nb.number("skin", None, positive=True)
-    compact = nb.boolean("compact", False)
+    compact = nb.boolean("compact", None)
     nb.finish()
     gr = top.table("gravity", {})
     g = gr.vector("acceleration", dim, [0.0, 0.0, 0.0])

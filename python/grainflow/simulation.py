@@ -82,11 +82,12 @@ class Simulation:
         background_damping: gamma_b (1/s): force -gamma_b m v and torque -gamma_b I w.
         dt: time step (s) or ``None``/"auto" for 1/50 of the shortest contact time.
         skin: Verlet skin (m), default 0.2 times the smallest radius.
-        compact_pairs: the compact pair layout (``[neighbor] compact``): pairs within a
-            block of 512 neighbouring particles keep no force slot, which saves memory
-            (about 16 % on a dense bed) for a little more arithmetic per contact; the
-            contact forces that observers read for those pairs are evaluated again at
-            the current state.
+        compact_pairs: the compact pair layout (``[neighbor] compact``); ``None`` (the
+            default) takes it from 200,000 particles. Pairs within a block of 512
+            neighbouring particles keep no force slot: about 16 % less memory on a
+            dense bed, faster on beds beyond the cache, a little slower on beds that
+            fit it. The contact forces that observers read for those pairs are
+            evaluated again at the current state.
         threads: worker threads, 0 = all cores. Results do not depend on it.
         seed: seed of the random placement.
         max_initial_overlap: largest accepted initial overlap / smaller radius.
@@ -103,7 +104,7 @@ class Simulation:
         background_damping: float = 0.0,
         dt: float | str | None = None,
         skin: float | None = None,
-        compact_pairs: bool = False,
+        compact_pairs: bool | None = None,
         threads: int = 0,
         seed: int = 1,
         max_initial_overlap: float = 0.05,
@@ -129,7 +130,9 @@ class Simulation:
             raise ScenarioError("dt", dt, 'must be a number (s) or "auto"')
         self._dt = None if dt is None else float(dt)
         self._skin = skin
-        self._compact_pairs = bool(compact_pairs)
+        if compact_pairs is not None and not isinstance(compact_pairs, bool):
+            raise ScenarioError("neighbor.compact", compact_pairs, "must be true or false")
+        self._compact_pairs = compact_pairs
         self._threads = int(threads)
         self._max_initial_overlap = float(max_initial_overlap)
         self.rng = np.random.default_rng(seed)
@@ -856,7 +859,7 @@ class Simulation:
             background_damping=c["background_damping"],
             dt=c["dt"],
             skin=c["skin"],
-            compact_pairs=c.get("compact_pairs", False),
+            compact_pairs=c.get("compact_pairs"),
             threads=c["threads"] if threads is None else threads,
             seed=meta["seed"],
             max_initial_overlap=c["max_initial_overlap"],

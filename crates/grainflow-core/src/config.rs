@@ -285,10 +285,11 @@ pub struct EngineConfig {
     #[serde(default)]
     pub skin: Option<f64>,
     /// The compact pair layout (`[neighbor] compact`): the pairs within a block of rows
-    /// keep no force slot (see `neighbor::NeighborList::local_adds`); less memory, a
-    /// little more arithmetic per contact.
+    /// keep no force slot (see `neighbor::NeighborList::local_adds`). `None`: from
+    /// `neighbor::COMPACT_FROM` particles (less memory and faster there; a little
+    /// slower on beds that fit the cache).
     #[serde(default)]
-    pub compact_pairs: bool,
+    pub compact_pairs: Option<bool>,
     /// Largest initial overlap accepted, as a fraction of the smaller radius.
     #[serde(default = "default_overlap")]
     pub max_initial_overlap: f64,

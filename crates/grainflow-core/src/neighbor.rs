@@ -28,6 +28,17 @@ pub const CHUNK: usize = 512;
 /// no slot in [`NeighborList::pairs`].
 pub const LOCAL: u32 = u32::MAX;
 
+/// Beds of this many particles or more take the compact pair layout unless the
+/// configuration says otherwise ([`NeighborList::local_adds`], [`compact_by_default`]).
+/// A fixed count, not a cache size: the layout sets the order of the force sums, and so
+/// the bits, which must not depend on the machine.
+pub const COMPACT_FROM: usize = 200_000;
+
+/// Whether a bed of `n` particles takes the compact pair layout by default.
+pub fn compact_by_default(n: usize) -> bool {
+    n >= COMPACT_FROM
+}
+
 /// Whether the pair (i, j), `i < j`, lies within one block of [`CHUNK`] rows. With
 /// [`NeighborList::local_adds`] the pair pass then adds the pair's force and `n x F_t` to
 /// j's sums itself (the block's rows run in order on one thread, so j's sums receive
@@ -120,13 +131,15 @@ pub struct NeighborList {
     pub ref_pos: Vec<V3>,
     /// Number of builds so far.
     pub builds: u64,
-    /// Local adds, the compact pair layout (`EngineConfig::compact_pairs`, set before
-    /// the first build): the pairs within a block of rows ([`is_local`]) are added to
-    /// their j's sums by the pair pass and have no slot in `pairs`, which then holds the
-    /// pairs between blocks only. Less memory (the 1e6 scaling bed: 383 against 458 B per
-    /// particle) for a little more arithmetic per contact, in the scalar pass only (the
-    /// lane pass writes every slot). The same forces up to the order of their sums: the
-    /// same bits for any thread count, not the same bits as the full layout.
+    /// Local adds, the compact pair layout (`EngineConfig::compact_pairs`, by default
+    /// from [`COMPACT_FROM`] particles; set by the engine before each build): the pairs
+    /// within a block of rows ([`is_local`]) are added to their j's sums by the pair
+    /// pass and have no slot in `pairs`, which then holds the pairs between blocks only.
+    /// The 1e6 scaling bed holds 383 instead of 458 B per particle and, with fewer slots
+    /// to stream, the lane pass pays there (79 against 94 ns per particle-step); on
+    /// beds that fit the cache the adds cost a little (62 against 60 ns at 1e3). The
+    /// same forces up to the order of their sums: the same bits for any thread count,
+    /// not the same bits as the full layout.
     #[serde(default)]
     pub local_adds: bool,
     /// Per step of eight list entries (entries `8 s..8 s + 8`): the row of its first

@@ -29,7 +29,7 @@
 //! buffer for its line), so every record is written with one masked vector store.
 
 use crate::contact::{self, PairLaw, NK_HERTZ, NK_LINEAR, TK_LINEAR, TK_MINDLIN};
-use crate::neighbor::{reduced_pair, NeighborList, PairData};
+use crate::neighbor::{reduced_pair, NeighborList, PairData, CHUNK, LOCAL};
 use crate::sim::PairCtx;
 use crate::vec3::*;
 use std::arch::x86_64::*;
@@ -204,9 +204,23 @@ struct Retire<'a> {
     hist: &'a mut [V3],
     fsums: &'a mut [V3],
     csums: &'a mut [V3],
+    /// The adds of the pairs within the chunk (compact layout only).
+    local: &'a mut Local,
     row: usize,
     f: __m256d,
     c: __m256d,
+}
+
+/// The compact layout's adds (`NeighborList::local_adds`): per row of the chunk, as
+/// `[F x, y, z, +0, n x F_t x, y, z, +0]`, what the chunk's earlier rows add to it
+/// through their pairs within the chunk (F negated), added to the row's own sums when
+/// the chunk is done (the scalar pass's `acc + own`). Rows `CHUNK..CHUNK + 8` take the
+/// adds of the pairs between chunks, never read: every contact adds somewhere, without
+/// a branch. One 64-byte entry per row, so that a contact stores as many times as in
+/// the full layout and a load takes the value of the store before it.
+#[repr(C, align(64))]
+struct Local {
+    acc: [[f64; 8]; CHUNK + 8],
 }
 
 /// The pair pass over the rows `first..last` (one chunk) in lanes.
@@ -221,7 +235,7 @@ struct Retire<'a> {
 /// code of the list is valid.
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
 #[allow(clippy::too_many_arguments)]
-pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
+pub(crate) unsafe fn lanes_chunk<const LIN: bool, const LA: bool>(
     c: &PairCtx<'_>,
     first: usize,
     last: usize,
@@ -240,11 +254,16 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool>(
     fsums[..last - first].fill([0.0; 3]);
     csums[..last - first].fill([0.0; 3]);
     QUEUE.with_borrow_mut(|q| {
-        lanes_rows::<LIN>(c, first, last, base, q, hist, fsums, csums, touched)
+        LOCAL_SUMS.with_borrow_mut(|a| {
+            lanes_rows::<LIN, LA>(c, first, last, base, q, a, hist, fsums, csums, touched)
+        })
     });
 }
 
 thread_local! {
+    /// Each worker thread's adds of the compact layout, zero between chunks.
+    static LOCAL_SUMS: std::cell::RefCell<Box<Local>> =
+        std::cell::RefCell::new(Box::new(Local { acc: [[0.0; 8]; CHUNK + 8] }));
     /// Each worker thread's queue, zeroed once (not per chunk: 9 KB).
     static QUEUE: std::cell::RefCell<Box<Queue>> = std::cell::RefCell::new(Box::new(Queue {
         k: [0; QCAP],
@@ -265,12 +284,13 @@ thread_local! {
 /// As for [`lanes_chunk`].
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn lanes_rows<const LIN: bool>(
+unsafe fn lanes_rows<const LIN: bool, const LA: bool>(
     c: &PairCtx<'_>,
     first: usize,
     last: usize,
     base: usize,
     q: &mut Queue,
+    local: &mut Local,
     hist: &mut [V3],
     fsums: &mut [V3],
     csums: &mut [V3],
@@ -283,6 +303,7 @@ unsafe fn lanes_rows<const LIN: bool>(
         hist,
         fsums,
         csums,
+        local,
         row: usize::MAX,
         f: _mm256_setzero_pd(),
         c: _mm256_setzero_pd(),
@@ -378,7 +399,10 @@ unsafe fn lanes_rows<const LIN: bool>(
                 let k = k0 + l;
                 touched[k - base] = false;
                 out.hist[k - base] = [0.0; 3];
-                *c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) = PairData::default();
+                let sa = *c.rev_pos.get_unchecked(k);
+                if sa != LOCAL {
+                    *c.pairs_ptr.0.add(sa as usize) = PairData::default();
+                }
             }
         }
         let formed = t & !was;
@@ -405,30 +429,46 @@ unsafe fn lanes_rows<const LIN: bool>(
             _mm512_storeu_pd(q.dz.as_mut_ptr().add(n), _mm512_maskz_compress_pd(t, dz));
             q.len = n + t.count_ones() as usize;
             if q.len >= FLUSH {
-                flush::<LIN>(c, q, false, &mut out);
+                flush::<LIN, LA>(c, q, false, &mut out);
             }
         }
         k0 += 8;
     }
-    flush::<LIN>(c, q, true, &mut out);
+    flush::<LIN, LA>(c, q, true, &mut out);
+    if LA {
+        // every row: what the chunk's earlier rows added to it plus its own sums (the
+        // scalar pass's `acc + own`), and the adds back to zero for the next chunk
+        let len = last - first;
+        let rows = out.local.acc[..len].iter_mut();
+        for ((a, f), t) in rows.zip(&mut out.fsums[..len]).zip(&mut out.csums[..len]) {
+            *f = [a[0] + f[0], a[1] + f[1], a[2] + f[2]];
+            *t = [a[4] + t[0], a[5] + t[1], a[6] + t[2]];
+            *a = [0.0; 8];
+        }
+    }
 }
 
 /// Run the kernel on the queue's full batches of eight (with `all`, also on the last,
 /// partial one) and move what is left to the front.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn flush<const LIN: bool>(c: &PairCtx<'_>, q: &mut Queue, all: bool, out: &mut Retire<'_>) {
+unsafe fn flush<const LIN: bool, const LA: bool>(
+    c: &PairCtx<'_>,
+    q: &mut Queue,
+    all: bool,
+    out: &mut Retire<'_>,
+) {
     let full = q.len / 8 * 8;
     let mut o = 0;
     while o < full {
-        kernel::<LIN>(c, q, o, 0xff, out);
+        kernel::<LIN, LA>(c, q, o, 0xff, out);
         o += 8;
     }
     let rest = q.len - full;
     if all {
         if rest > 0 {
             let m = ((1u16 << rest) - 1) as __mmask8;
-            kernel::<LIN>(c, q, full, m, out);
+            kernel::<LIN, LA>(c, q, full, m, out);
         }
         q.len = 0;
     } else {
@@ -447,7 +487,7 @@ unsafe fn flush<const LIN: bool>(c: &PairCtx<'_>, q: &mut Queue, all: bool, out:
 /// The contact law on queue entries 0..8 (lanes in `m`), then their retire in order.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn kernel<const LIN: bool>(
+unsafe fn kernel<const LIN: bool, const LA: bool>(
     c: &PairCtx<'_>,
     q: &Queue,
     o: usize,
@@ -661,14 +701,40 @@ unsafe fn kernel<const LIN: bool>(
                 true,
             )
         };
-        let slot = c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) as *mut f64;
         // [F, n x F_t] in one store of six lanes
         let rec = _mm512_permutex2var_pd(
             _mm512_castpd256_pd512(fv),
             _mm512_setr_epi64(0, 1, 2, 8, 9, 10, 0, 0),
             _mm512_castpd256_pd512(cv),
         );
-        _mm512_mask_storeu_pd(slot, 0b0011_1111, rec);
+        if LA {
+            // compact layout: a pair between chunks to its slot, a pair within the chunk
+            // (j's row comes later) onto j's adds (a pair apart with its zero n x F_t, as
+            // the scalar pass), the other adds and stores to spares; no branch (whether a
+            // pair is local follows no pattern the predictor learns)
+            let sa = *c.rev_pos.get_unchecked(k);
+            let local = sa == LOCAL;
+            // (an empty mask at an address outside the arrays would cost a microcode
+            // assist: that store goes to the spare rows instead)
+            let spare = out.local.acc.as_mut_ptr().add(CHUNK) as *mut f64;
+            let slot = std::hint::select_unpredictable(
+                local,
+                spare,
+                c.pairs_ptr.0.wrapping_add(sa as usize) as *mut f64,
+            );
+            _mm512_mask_storeu_pd(slot, if local { 0 } else { 0b0011_1111 }, rec);
+            let jl = std::hint::select_unpredictable(local, q.j[e] as usize - out.first, CHUNK + l);
+            let la = out.local.acc.as_mut_ptr().add(jl) as *mut f64;
+            // acc - F is acc + (-F) to the bit: the sign flip of F's lanes is exact
+            let add = _mm512_xor_pd(
+                _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(fv), cv),
+                _mm512_setr_pd(-0.0, -0.0, -0.0, -0.0, 0.0, 0.0, 0.0, 0.0),
+            );
+            _mm512_store_pd(la, _mm512_add_pd(_mm512_load_pd(la), add));
+        } else {
+            let slot = c.pairs_ptr.0.add(*c.rev_pos.get_unchecked(k) as usize) as *mut f64;
+            _mm512_mask_storeu_pd(slot, 0b0011_1111, rec);
+        }
         // the row sums start from zero (+0.0) at each row, as in the scalar pass: the
         // running sums are masked to zero where the row changes (no branch)
         let keep = _mm256_castsi256_pd(_mm256_set1_epi64x(((i == out.row) as i64).wrapping_neg()));

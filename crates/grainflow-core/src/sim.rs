@@ -741,7 +741,10 @@ impl Engine {
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
         let skin = self.config.skin.unwrap_or(0.2 * rmin.min(rmax));
         self.nlist.skin = skin;
-        self.nlist.local_adds = self.config.compact_pairs;
+        self.nlist.local_adds = self
+            .config
+            .compact_pairs
+            .unwrap_or_else(|| crate::neighbor::compact_by_default(p.len()));
         let reach = self
             .table
             .iter()
@@ -969,11 +972,10 @@ impl Engine {
             && !nl.with_frac
             && !nl.with_scalar
             && lanes_fit(self.particles.len(), nl.j.len())
-            // the lane pass writes every pair's slot
-            && !nl.local_adds
             // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
-            // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass)
-            && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays())
+            // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass),
+            // unless the compact layout leaves the lanes fewer slots to stream
+            && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays() && !nl.local_adds)
     }
 
     /// Evaluate every force and torque at the current state.
@@ -1113,10 +1115,11 @@ impl Engine {
                 debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS || nk == NK_LINEAR);
                 let lc = &ctx;
                 // the linear spring-dashpot + linear history, or Hertz + Mindlin
-                let f = if nk == NK_LINEAR {
-                    crate::pair_lanes::lanes_chunk::<true>
-                } else {
-                    crate::pair_lanes::lanes_chunk::<false>
+                let f = match (nk == NK_LINEAR, nl.local_adds) {
+                    (true, false) => crate::pair_lanes::lanes_chunk::<true, false>,
+                    (false, false) => crate::pair_lanes::lanes_chunk::<false, false>,
+                    (true, true) => crate::pair_lanes::lanes_chunk::<true, true>,
+                    (false, true) => crate::pair_lanes::lanes_chunk::<false, true>,
                 };
                 let chunk = |c: usize| {
                     let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));

@@ -38,7 +38,7 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
         walls: vec![],
         dt: None,
         skin: None,
-        compact_pairs: false,
+        compact_pairs: None,
         max_initial_overlap: 0.05,
         threads: 1,
     }
@@ -731,7 +731,7 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         }
         c.walls = vec![floor()];
         c.threads = threads;
-        c.compact_pairs = local;
+        c.compact_pairs = Some(local);
         let mut e = Engine::new(c).unwrap();
         let np = lattice((m, m, a, 1e-5), 5, |s, [_, _, z]| {
             let r = a * (0.5002 - 0.0006 * lcg(s));
@@ -741,6 +741,9 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         e.add_particles(np).unwrap();
         e
     };
+    // left to itself, a bed takes the layout from 200,000 particles
+    use grainflow_core::neighbor::compact_by_default;
+    assert!(!compact_by_default(199_999) && compact_by_default(200_000));
     for law in [0u8, 1, 2] {
         let mut full = make(law, false, 1);
         let mut loc = make(law, true, 1);
@@ -795,10 +798,24 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
             .fold(0.0, f64::max);
         eprintln!("law {law}: positions apart by {dmax:.1e} m after 300 steps");
         assert!(dmax < 1e-12 * a, "law {law}: positions apart by {dmax} m");
-        // the same bits for any thread count, and across a restart
+        // the same bits for any thread count, and across a restart; for Hertz +
+        // Mindlin, the same bits in the lane pass and the scalar pass
         let mut reference = make(law, true, 1);
         reference.run_steps(301).unwrap();
         assert_eq!(reference.particles.pos, loc.particles.pos);
+        let mut scalar = make(law, true, 1);
+        scalar.lanes = false;
+        assert_eq!(
+            loc.lanes_apply(),
+            law == 0 && grainflow_core::sim::lanes_isa(),
+            "law {law}"
+        );
+        assert!(!scalar.lanes_apply());
+        scalar.run_steps(301).unwrap();
+        assert_eq!(scalar.particles.pos, loc.particles.pos);
+        assert_eq!(scalar.particles.vel, loc.particles.vel);
+        assert_eq!(scalar.particles.omega, loc.particles.omega);
+        assert_eq!(scalar.nlist.hist, loc.nlist.hist);
         for threads in [2, 3] {
             let mut e = make(law, true, threads);
             e.run_steps(150).unwrap();
