@@ -19,7 +19,8 @@ Each window holds the list builds that the settling stack triggers (one, at step
 every size); their share of the window is printed beside the cost, from the engine's
 ``rebuild`` timer.
 
-    python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1] [--compact | --no-compact]
+    python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
+                            [--compact | --no-compact]
                             [--peers | --no-peers]
 """
 
@@ -113,9 +114,7 @@ def probe_memory(n: int, threads: int, steps: int, compact: bool | None = None) 
     )
 
 
-def grainflow_memory(
-    n: int, threads: int, steps: int, compact: bool | None = None
-) -> dict | None:
+def grainflow_memory(n: int, threads: int, steps: int, compact: bool | None = None) -> dict | None:
     """:func:`probe_memory` in a child process (a process's peak memory is its own)."""
     if not Path("/proc/self/status").exists():
         return None

@@ -198,7 +198,8 @@ impl Engine {
             0.0
         };
         let xi = match law.tangential {
-            crate::config::TangentialKind::LinearHistory | crate::config::TangentialKind::Mindlin => {
+            crate::config::TangentialKind::LinearHistory
+            | crate::config::TangentialKind::Mindlin => {
                 contact::tangential::spring::rotate_dx(hist_t(&h), dx, r2)
             }
             _ => [0.0; 3],

@@ -1831,8 +1831,16 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 // SAFETY: j - first < last - first for a local pair (is_local); the
                 // slot as in `write`, and the spares are this call's own
                 unsafe {
-                    let fj = pick(local, fsums.as_mut_ptr().wrapping_add(jl), &raw mut spare[k & 7].0);
-                    let cj = pick(local, csums.as_mut_ptr().wrapping_add(jl), &raw mut spare[k & 7].1);
+                    let fj = pick(
+                        local,
+                        fsums.as_mut_ptr().wrapping_add(jl),
+                        &raw mut spare[k & 7].0,
+                    );
+                    let cj = pick(
+                        local,
+                        csums.as_mut_ptr().wrapping_add(jl),
+                        &raw mut spare[k & 7].1,
+                    );
                     *fj = sub(*fj, pd.force);
                     *cj = add(*cj, pd.cross);
                     let sa = *rev_pos.get_unchecked(k) as usize;

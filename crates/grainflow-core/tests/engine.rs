@@ -762,11 +762,19 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
             .count();
         assert_eq!(loc.nlist.pairs.len(), cross);
         assert_eq!(full.nlist.pairs.len(), full.nlist.j.len());
-        eprintln!("law {law}: {cross} of {} pairs between blocks", full.nlist.j.len());
+        eprintln!(
+            "law {law}: {cross} of {} pairs between blocks",
+            full.nlist.j.len()
+        );
         assert!(cross > 0 && 4 * cross < 3 * full.nlist.j.len());
         assert!(loc.memory_bytes() < full.memory_bytes());
         // one evaluation: the same forces up to the order of the sums
-        let fmax = full.particles.force.iter().map(|f| f[2].abs()).fold(0.0, f64::max);
+        let fmax = full
+            .particles
+            .force
+            .iter()
+            .map(|f| f[2].abs())
+            .fold(0.0, f64::max);
         for (x, y) in full.particles.force.iter().zip(&loc.particles.force) {
             for c in 0..3 {
                 assert!((x[c] - y[c]).abs() <= 1e-12 * fmax, "{x:?} {y:?}");
@@ -778,7 +786,10 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         assert_eq!(o1.contact_count, o2.contact_count);
         assert!(o1.contact_count > 2000, "{}", o1.contact_count);
         let dp = (o1.pressure - o2.pressure).abs() / o1.pressure.abs();
-        eprintln!("law {law}: pressure {:.6e} Pa, evaluated again {dp:.1e} apart", o1.pressure);
+        eprintln!(
+            "law {law}: pressure {:.6e} Pa, evaluated again {dp:.1e} apart",
+            o1.pressure
+        );
         assert!(o1.pressure != 0.0 && dp < 1e-5);
         let (c1, c2) = (full.contacts(), loc.contacts());
         assert_eq!(c1.i, c2.i);
