@@ -1,6 +1,6 @@
 """issue 4: the compact pair layout (``[neighbor] compact``, ``compact_pairs``).
 
-Pairs within a block of 512 neighbouring slots keep no force slot: the pair pass adds
+Pairs within a block of 2048 neighbouring slots keep no force slot: the pair pass adds
 their force to the partner's sums itself. These tests hold it to the full layout: the
 same motion up to the order of the force sums, less memory, observers that agree, and a
 restart that continues bit for bit in the same layout.
@@ -22,9 +22,9 @@ D = 1e-3  # particle diameter (m)
 
 
 def bed(compact: bool, threads: int = 1) -> Simulation:
-    """A dense simple cubic stack (16 x 16 x 10 at 0.99 d, 2560 particles: five blocks
-    of 512) on a floor, periodic in x and y, with gravity and the bench's Hertz +
-    Mindlin law, shaken by random velocities."""
+    """A dense simple cubic stack (16 x 16 x 10 at 0.99 d, 2560 particles: a block of
+    2048 rows and one of 512) on a floor, periodic in x and y, with gravity and the
+    bench's Hertz + Mindlin law, shaken by random velocities."""
     a, side, layers = 0.99 * D, 16, 10
     sim = Simulation(
         3,

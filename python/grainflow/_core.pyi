@@ -280,6 +280,12 @@ class Engine:
           box volume (area in 2D);
         - ``pressure`` (tr(stress) / dimension, Pa);
         - ``wall_forces`` (n_walls, 3) N: the force of the particles on each wall.
+
+        The contact stress uses the pair forces of the last evaluation. In the compact
+        pair layout (``[neighbor] compact``, by default from 200,000 particles) the pairs
+        within a block of 2048 slots have none stored; theirs are evaluated again at the
+        current state (stored history, no increment, velocities at the end of the step
+        instead of at its half kick).
         """
 
     def contacts(self) -> _Contacts:
@@ -296,6 +302,10 @@ class Engine:
           normal;
         - ``branch`` (M, 3) m: x_i − x_j (minimum image), or centre minus contact point
           for walls.
+
+        The forces are those of the last evaluation, but for the pairs without a stored
+        force in the compact pair layout, which are evaluated again at the current state
+        (see :meth:`observables`).
         """
 
 def format_rows(columns: list[np.ndarray]) -> bytes:

@@ -39,14 +39,20 @@ pub fn compact_by_default(n: usize) -> bool {
     n >= COMPACT_FROM
 }
 
-/// Whether the pair (i, j), `i < j`, lies within one block of [`CHUNK`] rows. With
+/// Rows per task of the pair pass with local adds ([`NeighborList::local_adds`]): four
+/// gather chunks, so that the pairs to the next rows of cells are mostly within one
+/// block on large beds. (The gather keeps its chunks of [`CHUNK`]: they set the order of
+/// the wall sums.)
+pub const PAIR_BLOCK: usize = 4 * CHUNK;
+
+/// Whether the pair (i, j), `i < j`, lies within one block of [`PAIR_BLOCK`] rows. With
 /// [`NeighborList::local_adds`] the pair pass then adds the pair's force and `n x F_t` to
 /// j's sums itself (the block's rows run in order on one thread, so j's sums receive
 /// them in row order for any thread count), and the pair has no reverse slot: only
 /// pairs between blocks go through [`NeighborList::pairs`] to the gather.
 #[inline(always)]
 pub fn is_local(i: usize, j: usize) -> bool {
-    i / CHUNK == j / CHUNK
+    i / PAIR_BLOCK == j / PAIR_BLOCK
 }
 
 /// `[R*, m*]` of the pair (i, j): the effective radius `R_i R_j / (R_i + R_j)` and the

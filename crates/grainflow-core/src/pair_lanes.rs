@@ -29,7 +29,7 @@
 //! buffer for its line), so every record is written with one masked vector store.
 
 use crate::contact::{self, PairLaw, NK_HERTZ, NK_LINEAR, TK_LINEAR, TK_MINDLIN};
-use crate::neighbor::{reduced_pair, NeighborList, PairData, CHUNK, LOCAL};
+use crate::neighbor::{reduced_pair, NeighborList, PairData, LOCAL, PAIR_BLOCK};
 use crate::sim::PairCtx;
 use crate::vec3::*;
 use std::arch::x86_64::*;
@@ -220,7 +220,7 @@ struct Retire<'a> {
 /// the full layout and a load takes the value of the store before it.
 #[repr(C, align(64))]
 struct Local {
-    acc: [[f64; 8]; CHUNK + 8],
+    acc: [[f64; 8]; PAIR_BLOCK + 8],
 }
 
 /// The pair pass over the rows `first..last` (one chunk) in lanes.
@@ -263,7 +263,7 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool, const LA: bool>(
 thread_local! {
     /// Each worker thread's adds of the compact layout, zero between chunks.
     static LOCAL_SUMS: std::cell::RefCell<Box<Local>> =
-        std::cell::RefCell::new(Box::new(Local { acc: [[0.0; 8]; CHUNK + 8] }));
+        std::cell::RefCell::new(Box::new(Local { acc: [[0.0; 8]; PAIR_BLOCK + 8] }));
     /// Each worker thread's queue, zeroed once (not per chunk: 9 KB).
     static QUEUE: std::cell::RefCell<Box<Queue>> = std::cell::RefCell::new(Box::new(Queue {
         k: [0; QCAP],
@@ -716,14 +716,15 @@ unsafe fn kernel<const LIN: bool, const LA: bool>(
             let local = sa == LOCAL;
             // (an empty mask at an address outside the arrays would cost a microcode
             // assist: that store goes to the spare rows instead)
-            let spare = out.local.acc.as_mut_ptr().add(CHUNK) as *mut f64;
+            let spare = out.local.acc.as_mut_ptr().add(PAIR_BLOCK) as *mut f64;
             let slot = std::hint::select_unpredictable(
                 local,
                 spare,
                 c.pairs_ptr.0.wrapping_add(sa as usize) as *mut f64,
             );
             _mm512_mask_storeu_pd(slot, if local { 0 } else { 0b0011_1111 }, rec);
-            let jl = std::hint::select_unpredictable(local, q.j[e] as usize - out.first, CHUNK + l);
+            let jl =
+                std::hint::select_unpredictable(local, q.j[e] as usize - out.first, PAIR_BLOCK + l);
             let la = out.local.acc.as_mut_ptr().add(jl) as *mut f64;
             // acc - F is acc + (-F) to the bit: the sign flip of F's lanes is exact
             let add = _mm512_xor_pd(

@@ -23,7 +23,7 @@ pub const DT_SPRING_AUTO_FRACTION: f64 = 1.0 / 20.0;
 /// per half period, 2.5 times below the stability limit of velocity Verlet, 2/omega).
 pub const DT_SPRING_MAX_FRACTION: f64 = 1.0 / 4.0;
 /// Particles per parallel work item (fixed, so results do not depend on threads).
-use crate::neighbor::{CHUNK, LOCAL};
+use crate::neighbor::{CHUNK, LOCAL, PAIR_BLOCK};
 
 /// Particles to add, as parallel arrays.
 #[derive(Debug, Clone, Default)]
@@ -954,9 +954,9 @@ impl Engine {
     /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
     /// implements: Hertz (either damping term) with Mindlin, or the linear spring-dashpot
     /// with the linear history spring; one material, no reach, no rolling, twisting or
-    /// fractional state; the list has every pair's slot (no
-    /// [`NeighborList::local_adds`]); and the pass does not prefetch (the bed's
-    /// list window fits the cache, [`NeighborList::prefetch_pays`]). The set-up
+    /// fractional state; and the pass does not prefetch (the bed's list window fits the
+    /// cache, [`NeighborList::prefetch_pays`], or the list has the compact layout,
+    /// [`NeighborList::local_adds`], which leaves the lanes fewer slots to stream). The set-up
     /// evaluation, which does not advance the history, always takes the scalar pass.
     pub fn lanes_apply(&self) -> bool {
         if !self.lanes || self.baseline_only || !lanes_isa() || self.table.is_empty() {
@@ -998,7 +998,9 @@ impl Engine {
         let nl = &mut self.nlist;
         let table = &self.table;
         let nm = self.n_mat;
-        // pass 1: pair forces, parallel over rows in fixed chunks
+        // pass 1: pair forces, parallel over rows in fixed chunks (blocks of
+        // PAIR_BLOCK rows with local adds, whose pairs within a block need no slot)
+        let block = if nl.local_adds { PAIR_BLOCK } else { CHUNK };
         {
             let row_start = &nl.row_start;
             let jv = &nl.j;
@@ -1060,6 +1062,7 @@ impl Engine {
                 reach: nl.reach,
                 prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
                 local_adds: nl.local_adds,
+                block,
                 rev_pos,
                 pairs_ptr,
                 frac_b: &self.frac_b,
@@ -1122,7 +1125,7 @@ impl Engine {
                     (false, true) => crate::pair_lanes::lanes_chunk::<false, true>,
                 };
                 let chunk = |c: usize| {
-                    let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                    let (first, last) = (c * block, ((c + 1) * block).min(n));
                     let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                     // SAFETY: as for the scalar pass below; `lanes_isa` found AVX-512
                     // F, VL, BW and DQ, `lanes_fit` the 32-bit lane offsets.
@@ -1138,11 +1141,11 @@ impl Engine {
                         )
                     }
                 };
-                over_chunks(passes.as_deref(), n.div_ceil(CHUNK), &chunk);
+                over_chunks(passes.as_deref(), n.div_ceil(block), &chunk);
                 return;
             }
             let chunk = |c: usize| {
-                let (first, last) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                let (first, last) = (c * block, ((c + 1) * block).min(n));
                 let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                 // SAFETY: chunk c alone owns rows first..last and their pairs a..b (rows
                 // are contiguous and in order), all within the arrays (asserted above);
@@ -1172,7 +1175,7 @@ impl Engine {
                     )
                 }
             };
-            over_chunks(passes.as_deref(), n.div_ceil(CHUNK), &chunk);
+            over_chunks(passes.as_deref(), n.div_ceil(block), &chunk);
         }
     }
 
@@ -1482,6 +1485,8 @@ pub(crate) struct PairCtx<'a> {
     pub(crate) prefetch: bool,
     /// The list's [`NeighborList::local_adds`].
     pub(crate) local_adds: bool,
+    /// Rows per task of the pair pass: [`PAIR_BLOCK`] with local adds, else [`CHUNK`].
+    pub(crate) block: usize,
     pub(crate) rev_pos: &'a [u32],
     pub(crate) pairs_ptr: Shared<PairData>,
     pub(crate) frac_b: &'a [f64],
@@ -1614,6 +1619,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         reach,
         prefetch,
         local_adds,
+        block,
         rev_pos,
         pairs_ptr,
         frac_b,
@@ -1627,7 +1633,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     let write = |k: usize, pd: PairData| unsafe {
         *pairs_ptr.0.add(*rev_pos.get_unchecked(k) as usize) = pd;
     };
-    let last = (first + CHUNK).min(n);
+    let last = (first + block).min(n);
     let base = row_start[first] as usize;
     // with local adds the rows' sums start at zero: a pair within the chunk (`LOCAL`)
     // adds its force and `n x F_t` to j's sums here, before j's own row adds its pairs

@@ -700,7 +700,7 @@ fn lane_scan_across_empty_rows_matches_the_scalar_pass() {
 
 /// issue 4: the compact pair layout (`compact_pairs`, `NeighborList::local_adds`): the
 /// pair pass adds a pair within one block of rows to j's sums itself and stores no slot
-/// for it. On a bed of 4096 (eight blocks), for three laws (Hertz +
+/// for it. On a bed of 4096 (two blocks of 2048 rows), for three laws (Hertz +
 /// Mindlin, the same with a rolling spring, which has per-pair couples, and Hertz with
 /// a capillary bridge, which pulls pairs apart): the same bits on 1, 2 and 3 threads and
 /// across a restart; the same motion as with every slot, up to the order of the force
@@ -742,7 +742,7 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         e
     };
     // left to itself, a bed takes the layout from 200,000 particles
-    use grainflow_core::neighbor::compact_by_default;
+    use grainflow_core::neighbor::{compact_by_default, PAIR_BLOCK};
     assert!(!compact_by_default(199_999) && compact_by_default(200_000));
     for law in [0u8, 1, 2] {
         let mut full = make(law, false, 1);
@@ -758,7 +758,7 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
                 let nl = &loc.nlist;
                 (nl.row_start[i]..nl.row_start[i + 1]).map(move |k| (i, nl.j[k as usize]))
             })
-            .filter(|&(i, j)| i / 512 != j as usize / 512)
+            .filter(|&(i, j)| i / PAIR_BLOCK != j as usize / PAIR_BLOCK)
             .count();
         assert_eq!(loc.nlist.pairs.len(), cross);
         assert_eq!(full.nlist.pairs.len(), full.nlist.j.len());
