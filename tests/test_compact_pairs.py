@@ -89,6 +89,35 @@ def test_compact_layout_restarts_bit_for_bit_on_any_thread_count(tmp_path: Path)
         assert ref.engine.array(name).tobytes() == back.engine.array(name).tobytes(), name
 
 
+def test_compact_layout_in_2d() -> None:
+    """Discs: a 60 x 40 stack (2400, two blocks) on a floor, periodic in x, shaken."""
+    runs = []
+    for compact in (False, True):
+        a = 0.99 * D
+        sim = Simulation(
+            2, (0, 0), (60 * a, 40 * a + 0.01), (True, False), gravity=(0, -9.81), dt=2.5e-6,
+            skin=2e-4, compact_pairs=compact,
+        )  # fmt: skip
+        sim.add_material("disc", 2500.0, 1e8, 0.3)
+        sim.set_contact("hertz", tangential="mindlin", friction=0.5, restitution=0.7)
+        sim.add_wall([0, 0], [0, 1], "disc")
+        g = (np.indices((60, 40)).reshape(2, -1).T + 0.5) * a
+        v = np.random.default_rng(5).uniform(-0.05, 0.05, g.shape)
+        sim.add_particles(0.5 * D, g, v)
+        sim.run_steps(300)
+        runs.append(sim)
+    full, compact = (s.engine for s in runs)
+    assert compact.memory_bytes < 0.9 * full.memory_bytes
+    dx = np.abs(full.array("position") - compact.array("position")).max()
+    assert dx < 1e-12 * D, dx
+    of, oc = runs[0].observables(), runs[1].observables()
+    assert of["contact_count"] == oc["contact_count"] > 3000
+    # the slotless pairs' forces are evaluated again at the end of the step, not at its
+    # half kick: with this strong damping (restitution 0.7) the pressure moves by 1.6e-4
+    assert abs(of["pressure"] - oc["pressure"]) < 1e-3 * abs(of["pressure"])
+    np.testing.assert_allclose(of["wall_forces"], oc["wall_forces"], rtol=1e-12)
+
+
 def test_scenario_key_and_its_bad_value() -> None:
     example = (ROOT / "examples" / "two_spheres.toml").read_text()
     assert parse_scenario(example).sim.engine_config()["compact_pairs"] is None

@@ -16,13 +16,17 @@ def dense_periodic(
     threads: int = 1,
     seed: int = 3,
     dt: float | None = None,
+    compact: bool | None = None,
 ) -> Simulation:
     """A compressed simple-cubic crystal (1% overlap) with random velocities in a fully
     periodic box: every particle is in contact most of the time."""
     r = 5e-4
     a = 2 * r * 0.99
     L = n_side * a
-    sim = Simulation(3, (0, 0, 0), (L, L, L), (True, True, True), threads=threads, dt=dt, seed=seed)
+    sim = Simulation(
+        3, (0, 0, 0), (L, L, L), (True, True, True), threads=threads, dt=dt, seed=seed,
+        compact_pairs=compact,
+    )  # fmt: skip
     sim.add_material("m", 2500.0, 1e8, 0.3)
     if law == "linear":
         sim.set_contact(
@@ -75,8 +79,13 @@ def test_energy_drift_elastic_frictionless(law: str):
     assert np.abs(e - e[0]).max() / e[0] < 1e-3
 
 
-def test_momentum_conserved_periodic_with_friction():
-    sim = dense_periodic(tangential="linear_history", friction=0.5)
+# the compact pair layout (pairs within a block of 2048 rows add their force to j in
+# the pair pass) on 14^3 = 2744 particles, two blocks: Newton's third law holds pair by
+# pair there too
+@pytest.mark.parametrize("compact", [None, True])
+def test_momentum_conserved_periodic_with_friction(compact: bool | None):
+    n_side = 14 if compact else 8
+    sim = dense_periodic(n_side, tangential="linear_history", friction=0.5, compact=compact)
     m = sim.array("mass")
     p0 = (m[:, None] * sim.velocities).sum(axis=0)
     scale = (m[:, None] * np.abs(sim.velocities)).sum()
