@@ -84,7 +84,7 @@ class Simulation:
         skin: Verlet skin (m), default 0.2 times the smallest radius.
         compact_pairs: the compact pair layout (``[neighbor] compact``); ``None`` (the
             default) takes it from 200,000 particles. Pairs within a block of 2048
-            neighbouring particles keep no force slot: about 16 % less memory on a
+            neighbouring particles keep no force slot: about 22 % less memory on a
             dense bed, faster on beds beyond the cache, a little slower on beds that
             fit it. The contact forces that observers read for those pairs are
             evaluated again at the current state.

@@ -141,8 +141,9 @@ pub struct NeighborList {
     /// from [`COMPACT_FROM`] particles; set by the engine before each build): the pairs
     /// within a block of rows ([`is_local`]) are added to their j's sums by the pair
     /// pass and have no slot in `pairs`, which then holds the pairs between blocks only.
-    /// The 1e6 scaling bed holds 383 instead of 458 B per particle and, with fewer slots
-    /// to stream, the lane pass pays there (79 against 94 ns per particle-step); on
+    /// The 1e6 scaling bed holds 359 instead of 458 B per particle and, with fewer slots
+    /// to stream, the lane pass pays there (78 to 81 against 94 to 97 ns per
+    /// particle-step); on
     /// beds that fit the cache the adds cost a little (62 against 60 ns at 1e3). The
     /// same forces up to the order of their sums: the same bits for any thread count,
     /// not the same bits as the full layout.
