@@ -117,6 +117,19 @@ fn lattice(
     np
 }
 
+/// An `m` x `m` x `m` simple cubic stack at spacing `a`, just above a floor at z = 0,
+/// shaken: radii 0.4996 to 0.5002 of the spacing (neighbours overlap by up to 0.04 % of
+/// `a` or are up to 0.08 % of `a` apart), random horizontal velocities and a fall at
+/// 0.1 m/s, the bottom layer frozen (frozen pairs that touch take the lane pass's scalar
+/// branch: their m* has the other formula).
+fn shaken_stack(m: usize, a: f64) -> NewParticles {
+    lattice((m, m, a, 1e-5), 5, |s, [_, _, z]| {
+        let r = a * (0.5002 - 0.0006 * lcg(s));
+        let v = [0.2 * (lcg(s) - 0.5), 0.2 * (lcg(s) - 0.5), -0.1];
+        (r, v, z == 0)
+    })
+}
+
 /// issue 2: the Verlet list holds every touching pair, for size ratios of 3, across
 /// periodic boundaries, after many rebuilds (brute force comparison).
 #[test]
@@ -341,16 +354,7 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         }
         c.walls = vec![floor()];
         let mut e = Engine::new(c).unwrap();
-        let np = lattice((m, m, a, 1e-5), 5, |s, [_, _, z]| {
-            // radii 0.4996 to 0.5002 of the spacing: neighbours overlap by up to
-            // 0.04 % of a or are up to 0.08 % of a apart
-            let r = a * (0.5002 - 0.0006 * lcg(s));
-            let v = [0.2 * (lcg(s) - 0.5), 0.2 * (lcg(s) - 0.5), -0.1];
-            // the bottom layer frozen: frozen pairs that touch take the lane pass's
-            // scalar branch (their m* has the other formula)
-            (r, v, z == 0)
-        });
-        e.add_particles(np).unwrap();
+        e.add_particles(shaken_stack(m, a)).unwrap();
         e.baseline_only = baseline;
         e.prefetch = Some(prefetch);
         e.lanes = lanes;
@@ -733,12 +737,7 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         c.threads = threads;
         c.compact_pairs = Some(local);
         let mut e = Engine::new(c).unwrap();
-        let np = lattice((m, m, a, 1e-5), 5, |s, [_, _, z]| {
-            let r = a * (0.5002 - 0.0006 * lcg(s));
-            let v = [0.2 * (lcg(s) - 0.5), 0.2 * (lcg(s) - 0.5), -0.1];
-            (r, v, z == 0)
-        });
-        e.add_particles(np).unwrap();
+        e.add_particles(shaken_stack(m, a)).unwrap();
         e
     };
     // left to itself, a bed takes the layout from 200,000 particles
