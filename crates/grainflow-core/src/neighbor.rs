@@ -21,7 +21,8 @@ pub struct PairData {
     pub cross: V3,
 }
 
-/// Rows per block of the pair pass and the gather (a block is one task of a pass).
+/// Rows per block of the gather, and of the pair pass in the full layout (a block is one
+/// task of a pass; see [`PAIR_BLOCK`] for the compact layout).
 pub const CHUNK: usize = 512;
 
 /// [`NeighborList::rev_pos`] of a pair within one block of rows ([`is_local`]): it has

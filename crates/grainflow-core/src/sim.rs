@@ -22,7 +22,8 @@ pub const DT_SPRING_AUTO_FRACTION: f64 = 1.0 / 20.0;
 /// A given time step above this fraction of the spring half period is refused (4 steps
 /// per half period, 2.5 times below the stability limit of velocity Verlet, 2/omega).
 pub const DT_SPRING_MAX_FRACTION: f64 = 1.0 / 4.0;
-/// Particles per parallel work item (fixed, so results do not depend on threads).
+// Rows per parallel work item: fixed (`neighbor::CHUNK`, `neighbor::PAIR_BLOCK`), so
+// results do not depend on the thread count.
 use crate::neighbor::{CHUNK, LOCAL, PAIR_BLOCK};
 
 /// Particles to add, as parallel arrays.
