@@ -374,13 +374,23 @@ impl Engine {
         let d = &self.domain;
         for i in 0..n {
             let r = np.radius[i];
-            check_positive(&format!("particles.radius[{i}]"), r)?;
-            check_vec(&format!("particles.position[{i}]"), np.position[i])?;
-            check_vec(&format!("particles.velocity[{i}]"), np.velocity[i])?;
-            check_vec(
-                &format!("particles.angular_velocity[{i}]"),
-                np.angular_velocity[i],
-            )?;
+            let finite = |v: &V3| v.iter().all(|x| x.is_finite());
+            let fine = r.is_finite()
+                && r > 0.0
+                && finite(&np.position[i])
+                && finite(&np.velocity[i])
+                && finite(&np.angular_velocity[i]);
+            if !fine {
+                // the keys are formatted only for a particle that fails (formatting them
+                // for every particle took 0.7 to 1.9 s per million particles)
+                check_positive(&format!("particles.radius[{i}]"), r)?;
+                check_vec(&format!("particles.position[{i}]"), np.position[i])?;
+                check_vec(&format!("particles.velocity[{i}]"), np.velocity[i])?;
+                check_vec(
+                    &format!("particles.angular_velocity[{i}]"),
+                    np.angular_velocity[i],
+                )?;
+            }
             for a in 0..self.dimension as usize {
                 let x = np.position[i][a];
                 if !d.periodic[a] && (x < d.lo[a] || x > d.hi[a]) {

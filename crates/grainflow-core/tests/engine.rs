@@ -200,6 +200,25 @@ fn bad_values_name_key_value_and_reason() {
     np.position[0][2] = 0.02;
     let err = e.add_particles(np).unwrap_err().to_string();
     assert!(err.contains("outside the non-periodic box"), "{err}");
+    // a bad value among good ones is found and named (the keys are only formatted for
+    // the particle that fails)
+    for (what, key) in [
+        (0, "particles.velocity[3][1]"),
+        (1, "particles.angular_velocity[3][2]"),
+        (2, "particles.position[3][0]"),
+        (3, "particles.radius[3]"),
+    ] {
+        let mut np = random_particles(5, 0.005, 1e-4, 2);
+        match what {
+            0 => np.velocity[3][1] = f64::NAN,
+            1 => np.angular_velocity[3][2] = f64::INFINITY,
+            2 => np.position[3][0] = f64::NEG_INFINITY,
+            _ => np.radius[3] = f64::NAN,
+        }
+        let err = e.add_particles(np).unwrap_err().to_string();
+        assert!(err.starts_with(key), "{err}");
+        assert!(err.contains("finite"), "{err}");
+    }
 }
 
 #[test]
