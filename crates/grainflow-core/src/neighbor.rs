@@ -46,6 +46,16 @@ pub fn compact_by_default(n: usize) -> bool {
 /// the wall sums.)
 pub const PAIR_BLOCK: usize = 4 * CHUNK;
 
+/// Rows per task of the pair pass: [`PAIR_BLOCK`] with local adds, else [`CHUNK`].
+#[inline(always)]
+pub fn pass_block(local_adds: bool) -> usize {
+    if local_adds {
+        PAIR_BLOCK
+    } else {
+        CHUNK
+    }
+}
+
 /// Whether the pair (i, j), `i < j`, lies within one block of [`PAIR_BLOCK`] rows. With
 /// [`NeighborList::local_adds`] the pair pass then adds the pair's force and `n x F_t` to
 /// j's sums itself (the block's rows run in order on one thread, so j's sums receive
@@ -144,10 +154,9 @@ pub struct NeighborList {
     /// pass and have no slot in `pairs`, which then holds the pairs between blocks only.
     /// The 1e6 scaling bed holds 359 instead of 458 B per particle and, with fewer slots
     /// to stream, the lane pass pays there (78 to 81 against 94 to 97 ns per
-    /// particle-step); on
-    /// beds that fit the cache the adds cost a little (62 against 60 ns at 1e3). The
-    /// same forces up to the order of their sums: the same bits for any thread count,
-    /// not the same bits as the full layout.
+    /// particle-step); on beds that fit the cache the adds cost a little (62 against 60
+    /// ns at 1e3). The same forces up to the order of their sums: the same bits for any
+    /// thread count, not the same bits as the full layout.
     #[serde(default)]
     pub local_adds: bool,
     /// Per step of eight list entries (entries `8 s..8 s + 8`): the row of its first
@@ -453,6 +462,12 @@ impl NeighborList {
         advise_huge(&p.inv_mass);
     }
 
+    /// Rows per task of the pair pass: [`PAIR_BLOCK`] with local adds (the blocks whose
+    /// pairs need no slot), else [`CHUNK`].
+    pub fn pass_block(&self) -> usize {
+        pass_block(self.local_adds)
+    }
+
     /// The law's whole history of list pair `k` (slot 3 from `hist_s`, else zero).
     pub fn hist_at(&self, k: usize) -> Hist {
         let h = self.hist[k];
@@ -672,11 +687,11 @@ impl NeighborList {
         // reverse index, with local adds of the pairs whose j lies beyond i's chunk only
         // (the pair pass adds a pair within one chunk to j's sums directly: `is_local`)
         let local_adds = self.local_adds;
-        let is_local = |i: usize, j: usize| local_adds && is_local(i, j);
+        let slotless = |i: usize, j: usize| local_adds && is_local(i, j);
         let mut rev_count = vec![0u32; n + 1];
         for i in 0..n {
             for &j in &jv[row_start[i] as usize..row_start[i + 1] as usize] {
-                if !is_local(i, j as usize) {
+                if !slotless(i, j as usize) {
                     rev_count[j as usize + 1] += 1;
                 }
             }
@@ -695,7 +710,7 @@ impl NeighborList {
             for i in 0..n {
                 for k in row_start[i]..row_start[i + 1] {
                     let j = jv[k as usize] as usize;
-                    if is_local(i, j) {
+                    if slotless(i, j) {
                         continue;
                     }
                     rev_pos[k as usize] = fill[j];

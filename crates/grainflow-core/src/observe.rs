@@ -174,7 +174,7 @@ impl Engine {
             (p.inv_mass[i], p.inv_mass[j]),
             (p.mass[i], p.mass[j]),
         );
-        let law = &self.table[p.material[i] as usize * self.n_mat + p.material[j] as usize];
+        let law = self.law(p.material[i], p.material[j]);
         let r = r2.sqrt();
         let u = 1.0 / r;
         let nrm = scale(dx, u);

@@ -24,7 +24,7 @@ pub const DT_SPRING_AUTO_FRACTION: f64 = 1.0 / 20.0;
 pub const DT_SPRING_MAX_FRACTION: f64 = 1.0 / 4.0;
 // Rows per parallel work item: fixed (`neighbor::CHUNK`, `neighbor::PAIR_BLOCK`), so
 // results do not depend on the thread count.
-use crate::neighbor::{CHUNK, LOCAL, PAIR_BLOCK};
+use crate::neighbor::{CHUNK, LOCAL};
 
 /// Particles to add, as parallel arrays.
 #[derive(Debug, Clone, Default)]
@@ -568,7 +568,7 @@ impl Engine {
         kept.clone()
     }
 
-    fn law(&self, a: u32, b: u32) -> &PairLaw {
+    pub(crate) fn law(&self, a: u32, b: u32) -> &PairLaw {
         &self.table[a as usize * self.n_mat + b as usize]
     }
 
@@ -1011,7 +1011,7 @@ impl Engine {
         let nm = self.n_mat;
         // pass 1: pair forces, parallel over rows in fixed chunks (blocks of
         // PAIR_BLOCK rows with local adds, whose pairs within a block need no slot)
-        let block = if nl.local_adds { PAIR_BLOCK } else { CHUNK };
+        let block = nl.pass_block();
         {
             let row_start = &nl.row_start;
             let jv = &nl.j;
@@ -1073,7 +1073,6 @@ impl Engine {
                 reach: nl.reach,
                 prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
                 local_adds: nl.local_adds,
-                block,
                 rev_pos,
                 pairs_ptr,
                 frac_b: &self.frac_b,
@@ -1494,10 +1493,9 @@ pub(crate) struct PairCtx<'a> {
     pub(crate) reach: f64,
     /// Prefetch partners and reverse slots [`PREFETCH_AHEAD`] entries ahead.
     pub(crate) prefetch: bool,
-    /// The list's [`NeighborList::local_adds`].
+    /// The list's [`NeighborList::local_adds`] (the pass's blocks are then
+    /// [`NeighborList::pass_block`] rows).
     pub(crate) local_adds: bool,
-    /// Rows per task of the pair pass: [`PAIR_BLOCK`] with local adds, else [`CHUNK`].
-    pub(crate) block: usize,
     pub(crate) rev_pos: &'a [u32],
     pub(crate) pairs_ptr: Shared<PairData>,
     pub(crate) frac_b: &'a [f64],
@@ -1630,7 +1628,6 @@ fn pair_chunk<const NK: u8, const TK: u8>(
         reach,
         prefetch,
         local_adds,
-        block,
         rev_pos,
         pairs_ptr,
         frac_b,
@@ -1644,7 +1641,7 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     let write = |k: usize, pd: PairData| unsafe {
         *pairs_ptr.0.add(*rev_pos.get_unchecked(k) as usize) = pd;
     };
-    let last = (first + block).min(n);
+    let last = (first + crate::neighbor::pass_block(local_adds)).min(n);
     let base = row_start[first] as usize;
     // with local adds the rows' sums start at zero: a pair within the chunk (`LOCAL`)
     // adds its force and `n x F_t` to j's sums here, before j's own row adds its pairs
@@ -1703,8 +1700,9 @@ fn pair_chunk<const NK: u8, const TK: u8>(
                 )
             };
             debug_assert!(j < n);
-            // SAFETY: as above (rev_pos has the list's length)
-            let local = unsafe { *rev_pos.get_unchecked(k) } == LOCAL;
+            // SAFETY: as above (rev_pos has the list's length); read only with local
+            // adds, where a pair within the block has no slot
+            let local = local_adds && unsafe { *rev_pos.get_unchecked(k) } == LOCAL;
             debug_assert!(local == (local_adds && crate::neighbor::is_local(i, j)));
             // SAFETY: list entries are slots of existing particles (< n),
             // an invariant of NeighborList::rebuild.
