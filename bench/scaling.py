@@ -7,8 +7,11 @@ on a floor, periodic in x and y, gravity, the contact law of bench/settled80k.to
 
 Small beds repeat each measurement, best of up to 20 (see ``--work`` and
 ``--max-repeat``). A 1e3 bed runs 100 steps in about 10 ms, and this machine's noise
-swings that by 50 %. The step count is the same for every size, so that every bed is
-still the dense stack when timed.
+swings that by 50 %. Every size is measured at least ``--min-repeat`` times (3): the
+machine's slow spells last seconds, as long as one window of the 1e6 bed, and the best of
+one window against the best of twenty would count the noise against the large beds.
+The step count is the same for every size, so that every bed is still the dense stack
+when timed.
 With ``--peers`` (the default when ``lmp`` or ``liggghts`` is on PATH) each bed is also
 written as a LAMMPS data file and run by the peers' shipped benchmark inputs
 (``lammps_hertz_history.in``, ``liggghts_hertz_history.in`` from ../shared/bench, through
@@ -20,6 +23,7 @@ every size); their share of the window is printed beside the cost, from the engi
 ``rebuild`` timer.
 
     python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
+                            [--min-repeat 3]
                             [--compact | --no-compact]
                             [--peers | --no-peers]
 """
@@ -175,6 +179,12 @@ def main() -> None:
         "dense",
     )
     ap.add_argument("--max-repeat", type=int, default=20)
+    ap.add_argument(
+        "--min-repeat",
+        type=int,
+        default=3,
+        help="every size repeats the measurement at least this many times (best kept)",
+    )
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument(
         "--compact",
@@ -201,7 +211,7 @@ def main() -> None:
     rows = []
     for n in [int(s) for s in args.sizes.split(",")]:
         steps = args.steps
-        repeat = int(min(args.max_repeat, max(1, args.work // (n * steps))))
+        repeat = int(min(args.max_repeat, max(args.min_repeat, args.work // (n * steps))))
         peer_ps: dict[str, float] = {}
         peer_rss: dict[str, float] = {}
         if args.peers:
