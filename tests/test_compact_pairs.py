@@ -89,6 +89,22 @@ def test_compact_layout_restarts_bit_for_bit_on_any_thread_count(tmp_path: Path)
         assert ref.engine.array(name).tobytes() == back.engine.array(name).tobytes(), name
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_streamed_row_sums_give_the_same_bits(threads: int) -> None:
+    """The lane pass of the compact layout can write its row sums with streaming stores
+    (the engine takes them on large beds: ``stream_sums`` None); forced on or off here,
+    the bed moves bit for bit alike."""
+    runs = []
+    for stream in (False, True):
+        sim = bed(True, threads)
+        sim.prepare()
+        sim.engine.stream_sums = stream
+        assert sim.engine.stream_sums is stream
+        sim.run_steps(150)
+        runs.append({k: sim.engine.array(k).tobytes() for k in ("position", "velocity", "force")})
+    assert runs[0] == runs[1]
+
+
 def test_compact_layout_in_2d() -> None:
     """Discs: a 60 x 40 stack (2400, two blocks) on a floor, periodic in x, shaken."""
     runs = []

@@ -174,6 +174,15 @@ class Engine:
         compare: the results are the same bits."""
     @wall_cull.setter
     def wall_cull(self, on: bool) -> None: ...
+    @property
+    def stream_sums(self) -> bool | None:
+        """Whether the lane pass of the compact pair layout writes each block's force and
+        torque sums with streaming stores, which skip reading the old lines: ``None``
+        (the default) lets the engine decide by the bed's size (beds well beyond the
+        cache), ``True`` or ``False`` force it, to compare: the results are the same
+        bits."""
+    @stream_sums.setter
+    def stream_sums(self, on: bool | None) -> None: ...
     def walls_skipped(self) -> int:
         """How many (chunk, wall) pairs the next evaluation skips as out of reach."""
 

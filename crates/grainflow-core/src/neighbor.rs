@@ -337,6 +337,19 @@ pub const GATHER_AHEAD: usize = 16;
 /// them off up to about 4e4 particles.
 pub const STREAM_PREFETCH_L2: f64 = 8.0;
 
+/// Bytes per particle of the compact layout's state and list, for
+/// [`NeighborList::stream_sums_pay`].
+pub const STREAM_SUMS_BYTES: f64 = 360.0;
+
+/// The compact layout's bytes, in units of the L2 cache, above which the lane pass
+/// streams the row sums ([`NeighborList::stream_sums_pay`]). Measured on a core with
+/// 2 MiB of L2 (`bench/scaling.py` beds, 1 thread, on and off alternated in one
+/// process): the pair pass 46.1 against 49.7 ns per particle-step (least of 40 windows)
+/// at 1e6 particles, 43.0 against 45.7 at 3e5, the same at 2e5. With 30 the compact
+/// layout's default beds (from 200,000 particles, 72 MB) stream; a smaller bed forced
+/// into the compact layout keeps its sums in the cache for the gather.
+pub const STREAM_SUMS_L2: f64 = 30.0;
+
 /// The reach-ahead window, in units of the core's L2 cache, above which the pair pass
 /// prefetches. Measured on a core with 2 MiB of L2 (the `bench/scaling.py` beds, 1
 /// thread): prefetching cost 5 % of the pair pass at 1e5 particles (window 1.8 MB) and
@@ -434,6 +447,17 @@ impl NeighborList {
         let n = self.row_start.len().saturating_sub(1) as f64;
         let bytes = 200.0 * n + self.j.len() as f64 * std::mem::size_of::<PairData>() as f64;
         bytes > STREAM_PREFETCH_L2 * l2_bytes()
+    }
+
+    /// Whether the lane pass of the compact layout should write the row sums (force and
+    /// torque, 48 bytes per particle) with streaming stores, which skip reading the old
+    /// lines first: when the particles' state and the list's arrays (about
+    /// [`STREAM_SUMS_BYTES`] per particle) are larger than [`STREAM_SUMS_L2`] times the
+    /// L2 cache ([`l2_bytes`]), so that the gather reads the sums back from memory
+    /// either way.
+    pub fn stream_sums_pay(&self) -> bool {
+        let n = self.row_start.len().saturating_sub(1) as f64;
+        self.local_adds && n * STREAM_SUMS_BYTES > STREAM_SUMS_L2 * l2_bytes()
     }
 
     /// Put the large per-pair arrays of the list and the particles' state on huge pages

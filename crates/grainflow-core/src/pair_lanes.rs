@@ -221,6 +221,9 @@ struct Retire<'a> {
 #[repr(C, align(64))]
 struct Local {
     acc: [[f64; 8]; PAIR_BLOCK + 8],
+    /// The rows' own sums in the compact layout, `[F, +0, n x F_t, +0]` (what the
+    /// full layout writes straight into the row sums), zero between chunks.
+    own: [[f64; 8]; PAIR_BLOCK],
 }
 
 /// The pair pass over the rows `first..last` (one chunk) in lanes.
@@ -250,9 +253,11 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool, const LA: bool>(
     assert!(end <= c.jv.len() && end <= c.shift.len());
     assert!(fsums.len() >= last - first && csums.len() >= last - first);
     assert!(c.shifts.len() == 27);
-    // rows without a contact keep these zeros; the others are written by the retire
-    fsums[..last - first].fill([0.0; 3]);
-    csums[..last - first].fill([0.0; 3]);
+    if !LA {
+        // rows without a contact keep these zeros; the others are written by the retire
+        fsums[..last - first].fill([0.0; 3]);
+        csums[..last - first].fill([0.0; 3]);
+    }
     QUEUE.with_borrow_mut(|q| {
         LOCAL_SUMS.with_borrow_mut(|a| {
             lanes_rows::<LIN, LA>(c, first, last, base, q, a, hist, fsums, csums, touched)
@@ -263,7 +268,10 @@ pub(crate) unsafe fn lanes_chunk<const LIN: bool, const LA: bool>(
 thread_local! {
     /// Each worker thread's adds of the compact layout, zero between chunks.
     static LOCAL_SUMS: std::cell::RefCell<Box<Local>> =
-        std::cell::RefCell::new(Box::new(Local { acc: [[0.0; 8]; PAIR_BLOCK + 8] }));
+        std::cell::RefCell::new(Box::new(Local {
+            acc: [[0.0; 8]; PAIR_BLOCK + 8],
+            own: [[0.0; 8]; PAIR_BLOCK],
+        }));
     /// Each worker thread's queue, zeroed once (not per chunk: 9 KB).
     static QUEUE: std::cell::RefCell<Box<Queue>> = std::cell::RefCell::new(Box::new(Queue {
         k: [0; QCAP],
@@ -439,12 +447,69 @@ unsafe fn lanes_rows<const LIN: bool, const LA: bool>(
         // every row: what the chunk's earlier rows added to it plus its own sums (the
         // scalar pass's `acc + own`), and the adds back to zero for the next chunk
         let len = last - first;
-        let rows = out.local.acc[..len].iter_mut();
-        for ((a, f), t) in rows.zip(&mut out.fsums[..len]).zip(&mut out.csums[..len]) {
-            *f = [a[0] + f[0], a[1] + f[1], a[2] + f[2]];
-            *t = [a[4] + t[0], a[5] + t[1], a[6] + t[2]];
+        let loc = &mut *out.local;
+        for (a, o) in loc.acc[..len].iter_mut().zip(&mut loc.own[..len]) {
+            *o = [
+                a[0] + o[0],
+                a[1] + o[1],
+                a[2] + o[2],
+                0.0,
+                a[4] + o[4],
+                a[5] + o[5],
+                a[6] + o[6],
+                0.0,
+            ];
             *a = [0.0; 8];
         }
+        let own = &mut loc.own[..len];
+        write_sums(out.fsums, own, 0, c.stream_sums);
+        write_sums(out.csums, own, 4, c.stream_sums);
+        own.fill([0.0; 8]);
+        if c.stream_sums {
+            // the streaming stores are ordered before the pass's end is signalled
+            _mm_sfence();
+        }
+    }
+}
+
+/// Write lanes `lane..lane + 3` of each row of `own` into `dst` (a block's row sums).
+/// With `stream`, the rows that fill whole 64-byte lines of `dst` (eight rows, three
+/// lines, from the first row that starts a line) go out with streaming stores, which
+/// do not read the lines first; the rows before and after with plain stores.
+///
+/// # Safety
+/// The CPU has AVX-512 F; `dst` holds at least `own.len()` rows.
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl,avx512bw,avx512dq")]
+unsafe fn write_sums(dst: &mut [V3], own: &[[f64; 8]], lane: usize, stream: bool) {
+    let len = own.len();
+    let p = dst.as_mut_ptr() as *mut f64;
+    let (lo, hi) = if stream {
+        let r0 = (0..8)
+            .find(|&r| (p as usize + 24 * r).is_multiple_of(64))
+            .unwrap_or(len)
+            .min(len);
+        (r0, r0 + (len - r0) / 8 * 8)
+    } else {
+        (len, len)
+    };
+    for r in (0..lo).chain(hi..len) {
+        dst[r] = [own[r][lane], own[r][lane + 1], own[r][lane + 2]];
+    }
+    #[repr(C, align(64))]
+    struct Lines([f64; 24]);
+    let mut buf = Lines([0.0; 24]);
+    let mut r = lo;
+    while r < hi {
+        for k in 0..8 {
+            buf.0[3 * k..3 * k + 3].copy_from_slice(&own[r + k][lane..lane + 3]);
+        }
+        for w in 0..3 {
+            _mm512_stream_pd(
+                p.add(3 * r + 8 * w),
+                _mm512_load_pd(buf.0.as_ptr().add(8 * w)),
+            );
+        }
+        r += 8;
     }
 }
 
@@ -747,15 +812,24 @@ unsafe fn kernel<const LIN: bool, const LA: bool>(
         } else {
             cz
         };
-        _mm256_mask_storeu_pd(
-            out.fsums.as_mut_ptr().add(i - out.first) as *mut f64,
-            XYZ,
-            out.f,
-        );
-        _mm256_mask_storeu_pd(
-            out.csums.as_mut_ptr().add(i - out.first) as *mut f64,
-            XYZ,
-            out.c,
-        );
+        if LA {
+            // the row's own sums to the block's thread-local rows (written out with the
+            // adds at the block's end)
+            _mm512_store_pd(
+                out.local.own.as_mut_ptr().add(i - out.first) as *mut f64,
+                _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(out.f), out.c),
+            );
+        } else {
+            _mm256_mask_storeu_pd(
+                out.fsums.as_mut_ptr().add(i - out.first) as *mut f64,
+                XYZ,
+                out.f,
+            );
+            _mm256_mask_storeu_pd(
+                out.csums.as_mut_ptr().add(i - out.first) as *mut f64,
+                XYZ,
+                out.c,
+            );
+        }
     }
 }

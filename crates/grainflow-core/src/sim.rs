@@ -137,6 +137,11 @@ pub struct Engine {
     /// way).
     #[serde(skip)]
     pub prefetch: Option<bool>,
+    /// Streaming stores of the row sums in the lane pass of the compact layout: `None`
+    /// where [`NeighborList::stream_sums_pay`], or forced on or off, for comparisons; not
+    /// part of the state (the same bits either way).
+    #[serde(skip)]
+    pub stream_sums: Option<bool>,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -311,6 +316,7 @@ impl Engine {
             lanes: true,
             wall_cull: true,
             prefetch: None,
+            stream_sums: None,
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -1073,6 +1079,7 @@ impl Engine {
                 reach: nl.reach,
                 prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
                 local_adds: nl.local_adds,
+                stream_sums: self.stream_sums.unwrap_or_else(|| nl.stream_sums_pay()),
                 rev_pos,
                 pairs_ptr,
                 frac_b: &self.frac_b,
@@ -1496,6 +1503,9 @@ pub(crate) struct PairCtx<'a> {
     /// The list's [`NeighborList::local_adds`] (the pass's blocks are then
     /// [`NeighborList::pass_block`] rows).
     pub(crate) local_adds: bool,
+    /// The lane pass in the compact layout writes each block's row sums with streaming
+    /// stores (see [`NeighborList::stream_sums_pay`]).
+    pub(crate) stream_sums: bool,
     pub(crate) rev_pos: &'a [u32],
     pub(crate) pairs_ptr: Shared<PairData>,
     pub(crate) frac_b: &'a [f64],

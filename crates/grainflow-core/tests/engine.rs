@@ -845,6 +845,20 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         assert_eq!(scalar.particles.vel, loc.particles.vel);
         assert_eq!(scalar.particles.omega, loc.particles.omega);
         assert_eq!(scalar.nlist.hist, loc.nlist.hist);
+        if loc.lanes_apply() {
+            // the lane pass's row sums with streaming stores (the engine takes them on
+            // large beds only): the same bits
+            assert!(!loc.nlist.stream_sums_pay());
+            for threads in [1, 2] {
+                let mut st = make(law, true, threads);
+                st.stream_sums = Some(true);
+                st.run_steps(301).unwrap();
+                assert_eq!(st.particles.pos, loc.particles.pos);
+                assert_eq!(st.particles.vel, loc.particles.vel);
+                assert_eq!(st.particles.omega, loc.particles.omega);
+                assert_eq!(st.nlist.hist, loc.nlist.hist);
+            }
+        }
         for threads in [2, 3] {
             let mut e = make(law, true, threads);
             e.run_steps(150).unwrap();

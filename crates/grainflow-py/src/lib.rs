@@ -155,6 +155,17 @@ impl Engine {
         self.inner.wall_cull = on;
     }
 
+    /// Streaming stores of the row sums in the compact layout's lane pass: None (the
+    /// engine's choice by bed size), or forced on or off (the same bits either way).
+    #[getter]
+    fn stream_sums(&self) -> Option<bool> {
+        self.inner.stream_sums
+    }
+    #[setter]
+    fn set_stream_sums(&mut self, on: Option<bool>) {
+        self.inner.stream_sums = on;
+    }
+
     /// How many (chunk, wall) pairs the next evaluation skips as out of reach.
     fn walls_skipped(&mut self) -> usize {
         self.inner.walls_skipped()
