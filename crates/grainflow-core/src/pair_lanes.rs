@@ -196,8 +196,9 @@ impl RowWindow {
 }
 
 /// What the retire step writes: the chunk's history slice (index `k - base`) and row
-/// sums (index `i - first`), and the running sums of the current row (lanes x, y, z;
-/// the fourth stays +0).
+/// sums (index `i - first`; in the compact layout the rows' own sums go to
+/// [`Local::own`] instead and reach the row sums at the chunk's end), and the running
+/// sums of the current row (lanes x, y, z; the fourth stays +0).
 struct Retire<'a> {
     base: usize,
     first: usize,
@@ -448,17 +449,9 @@ unsafe fn lanes_rows<const LIN: bool, const LA: bool>(
         // scalar pass's `acc + own`), and the adds back to zero for the next chunk
         let len = last - first;
         let loc = &mut *out.local;
+        // (lanes 3 and 7 are +0 in both)
         for (a, o) in loc.acc[..len].iter_mut().zip(&mut loc.own[..len]) {
-            *o = [
-                a[0] + o[0],
-                a[1] + o[1],
-                a[2] + o[2],
-                0.0,
-                a[4] + o[4],
-                a[5] + o[5],
-                a[6] + o[6],
-                0.0,
-            ];
+            *o = std::array::from_fn(|l| a[l] + o[l]);
             *a = [0.0; 8];
         }
         let own = &mut loc.own[..len];
