@@ -22,6 +22,8 @@ pub mod neighbor;
 pub mod observe;
 #[cfg(target_arch = "x86_64")]
 mod pair_lanes;
+#[cfg(target_arch = "x86_64")]
+mod pair_lanes4;
 pub mod pool;
 pub mod sim;
 pub mod state;

@@ -67,7 +67,7 @@ const _: () = {
 /// to the row's torque sum (a pair in reach but apart does not).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn contact_scalar<const LIN: bool>(
+pub(crate) fn contact_scalar<const LIN: bool>(
     law: &PairLaw,
     dt: f64,
     dx: V3,

@@ -967,16 +967,20 @@ impl Engine {
         Ok(open_next.then_some(next))
     }
 
-    /// Whether the pair pass takes the AVX-512 lane pass (`pair_lanes`): [`Engine::lanes`]
-    /// is on, the CPU has the instructions ([`lanes_isa`]), and the law is the one it
-    /// implements: Hertz (either damping term) with Mindlin, or the linear spring-dashpot
-    /// with the linear history spring; one material, no reach, no rolling, twisting or
-    /// fractional state; and the pass does not prefetch (the bed's list window fits the
-    /// cache, [`NeighborList::prefetch_pays`], or the list has the compact layout,
-    /// [`NeighborList::local_adds`], which leaves the lanes fewer slots to stream). The set-up
-    /// evaluation, which does not advance the history, always takes the scalar pass.
+    /// Whether the pair pass takes a lane pass: [`Engine::lanes`] is on, the CPU has the
+    /// instructions (AVX-512 for `pair_lanes`, [`lanes_isa`]; else AVX2 and FMA for the
+    /// four-lane `pair_lanes4`, [`lanes4_isa`]), and the law is the one they implement:
+    /// Hertz (either damping term) with Mindlin, or the linear spring-dashpot with the
+    /// linear history spring; one material, no reach, no rolling, twisting or fractional
+    /// state. The AVX-512 pass also requires that the pass does not prefetch (the bed's
+    /// list window fits the cache, [`NeighborList::prefetch_pays`], or the list has the
+    /// compact layout, [`NeighborList::local_adds`], which leaves the lanes fewer slots to
+    /// stream); the four-lane pass prefetches for itself and takes every bed unless
+    /// [`Engine::prefetch`] is forced on. The set-up evaluation, which does not advance
+    /// the history, always takes the scalar pass.
     pub fn lanes_apply(&self) -> bool {
-        if !self.lanes || self.baseline_only || !lanes_isa() || self.table.is_empty() {
+        let isa = lanes_isa() || lanes4_isa();
+        if !self.lanes || self.baseline_only || !isa || self.table.is_empty() {
             return false;
         }
         let nl = &self.nlist;
@@ -989,10 +993,18 @@ impl Engine {
             && !nl.with_frac
             && !nl.with_scalar
             && lanes_fit(self.particles.len(), nl.j.len())
-            // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
-            // scaling bed: 56 against 69 to 79 ns per particle-step for the pair pass),
-            // unless the compact layout leaves the lanes fewer slots to stream
-            && !self.prefetch.unwrap_or_else(|| nl.prefetch_pays() && !nl.local_adds)
+            && if lanes_isa() {
+                // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
+                // scaling bed: 56 against 69 to 79 ns per particle-step for the pair
+                // pass), unless the compact layout leaves the lanes fewer slots to stream
+                !self
+                    .prefetch
+                    .unwrap_or_else(|| nl.prefetch_pays() && !nl.local_adds)
+            } else {
+                // the four-lane scan prefetches what its kernel reads, on every bed
+                // (`pair_lanes4`); a prefetch forced on takes the scalar pass
+                self.prefetch != Some(true)
+            }
     }
 
     /// Evaluate every force and torque at the current state.
@@ -1086,11 +1098,14 @@ impl Engine {
                 frac_scale: self.frac_scale,
             };
             let wide = !self.baseline_only && wide_isa();
+            let v3 = !self.baseline_only && lanes4_isa();
             macro_rules! pick {
                 ($nk:expr, $tk:expr) => {{
                     #[cfg(target_arch = "x86_64")]
                     let f = if wide {
                         pair_chunk_wide::<{ $nk }, { $tk }> as PairChunkFn
+                    } else if v3 {
+                        pair_chunk_v3::<{ $nk }, { $tk }> as PairChunkFn
                     } else {
                         pair_chunk_base::<{ $nk }, { $tk }> as PairChunkFn
                     };
@@ -1135,17 +1150,23 @@ impl Engine {
                 debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS || nk == NK_LINEAR);
                 let lc = &ctx;
                 // the linear spring-dashpot + linear history, or Hertz + Mindlin
-                let f = match (nk == NK_LINEAR, nl.local_adds) {
-                    (true, false) => crate::pair_lanes::lanes_chunk::<true, false>,
-                    (false, false) => crate::pair_lanes::lanes_chunk::<false, false>,
-                    (true, true) => crate::pair_lanes::lanes_chunk::<true, true>,
-                    (false, true) => crate::pair_lanes::lanes_chunk::<false, true>,
+                let f = match (nk == NK_LINEAR, nl.local_adds, lanes_isa()) {
+                    (true, false, true) => crate::pair_lanes::lanes_chunk::<true, false>,
+                    (false, false, true) => crate::pair_lanes::lanes_chunk::<false, false>,
+                    (true, true, true) => crate::pair_lanes::lanes_chunk::<true, true>,
+                    (false, true, true) => crate::pair_lanes::lanes_chunk::<false, true>,
+                    // AVX2 and FMA only (`lanes4_isa`): four lanes
+                    (true, false, false) => crate::pair_lanes4::lanes4_chunk::<true, false>,
+                    (false, false, false) => crate::pair_lanes4::lanes4_chunk::<false, false>,
+                    (true, true, false) => crate::pair_lanes4::lanes4_chunk::<true, true>,
+                    (false, true, false) => crate::pair_lanes4::lanes4_chunk::<false, true>,
                 };
                 let chunk = |c: usize| {
                     let (first, last) = (c * block, ((c + 1) * block).min(n));
                     let (a, b) = (row_start[first] as usize, row_start[last] as usize);
                     // SAFETY: as for the scalar pass below; `lanes_isa` found AVX-512
-                    // F, VL, BW and DQ, `lanes_fit` the 32-bit lane offsets.
+                    // F, VL, BW and DQ (else `lanes4_isa` AVX2 and FMA for the
+                    // four-lane pass), `lanes_fit` the 32-bit lane offsets.
                     unsafe {
                         f(
                             lc,
@@ -1351,6 +1372,8 @@ impl Engine {
         #[cfg(target_arch = "x86_64")]
         let f: GatherChunkFn = if wide {
             gather_chunk_wide
+        } else if !self.baseline_only && lanes4_isa() {
+            gather_chunk_v3
         } else {
             gather_chunk_base
         };
@@ -1568,6 +1591,22 @@ pub fn lanes_isa() -> bool {
     }
 }
 
+/// Whether this CPU runs the four-lane pass (`pair_lanes4`) where it lacks the AVX-512
+/// of [`lanes_isa`]: AVX2, FMA, BMI1 and BMI2 (x86-64-v3).
+pub fn lanes4_isa() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("fma")
+            && std::is_x86_feature_detected!("bmi1")
+            && std::is_x86_feature_detected!("bmi2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 /// Whether the lane pass can index the arrays with 32-bit lane offsets (three per
 /// particle or per pair).
 fn lanes_fit(n: usize, pairs: usize) -> bool {
@@ -1576,6 +1615,25 @@ fn lanes_fit(n: usize, pairs: usize) -> bool {
 
 /// [`pair_chunk`] for the baseline instruction set.
 fn pair_chunk_base<const NK: u8, const TK: u8>(
+    ctx: &PairCtx<'_>,
+    first: usize,
+    chunk: &mut [bool],
+    hchunk: HistSlices<'_>,
+    sums: RowSums<'_>,
+    cpl: Couples<'_>,
+    frac: Option<&mut [Vec<f64>]>,
+) {
+    pair_chunk::<NK, TK>(ctx, first, chunk, hchunk, sums, cpl, frac)
+}
+
+/// [`pair_chunk`] compiled for AVX2 and FMA (x86-64-v3, see [`lanes4_isa`]) where the
+/// CPU lacks AVX-512: the same code in three-operand instructions, bit-identical.
+///
+/// # Safety
+/// Only where [`lanes4_isa`] is true.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2")]
+unsafe fn pair_chunk_v3<const NK: u8, const TK: u8>(
     ctx: &PairCtx<'_>,
     first: usize,
     chunk: &mut [bool],
@@ -2055,6 +2113,17 @@ fn gather_chunk_base(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usi
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,avx512f,avx512vl")]
 unsafe fn gather_chunk_wide(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f64) {
+    gather_chunk(ctx, c, ch)
+}
+
+/// [`gather_chunk`] compiled for AVX2 and FMA (x86-64-v3, see [`lanes4_isa`]) where the
+/// CPU lacks AVX-512: the same scalar code in three-operand instructions, bit-identical.
+///
+/// # Safety
+/// Only where [`lanes4_isa`] is true.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2")]
+unsafe fn gather_chunk_v3(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f64) {
     gather_chunk(ctx, c, ch)
 }
 

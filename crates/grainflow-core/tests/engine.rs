@@ -381,7 +381,10 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         // pass does not prefetch
         assert_eq!(
             e.lanes_apply(),
-            lanes && !baseline && !prefetch && grainflow_core::sim::lanes_isa()
+            lanes
+                && !baseline
+                && !prefetch
+                && (grainflow_core::sim::lanes_isa() || grainflow_core::sim::lanes4_isa())
         );
         // the most contacts seen at once, and the steps with a contact sliding somewhere
         let mut most = 0;
@@ -711,7 +714,7 @@ fn lane_scan_across_empty_rows_matches_the_scalar_pass() {
     };
     let ((on, searched, contacts), (off, _, _)) = (run(true), run(false));
     assert!(searched, "no step spans 255 rows");
-    if grainflow_core::sim::lanes_isa() {
+    if grainflow_core::sim::lanes_isa() || grainflow_core::sim::lanes4_isa() {
         assert!(on.lanes_apply());
     }
     assert!(contacts > 100, "contacts {contacts}");
@@ -836,7 +839,7 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         scalar.lanes = false;
         assert_eq!(
             loc.lanes_apply(),
-            law == 0 && grainflow_core::sim::lanes_isa(),
+            law == 0 && (grainflow_core::sim::lanes_isa() || grainflow_core::sim::lanes4_isa()),
             "law {law}"
         );
         assert!(!scalar.lanes_apply());
