@@ -156,17 +156,19 @@ class Engine:
 
     @property
     def lanes(self) -> bool:
-        """Whether the AVX-512 lane pass (Hertz + Mindlin, linear + linear history) may
-        be used (default ``True``); switch it off to compare with the scalar pass: the
-        results are the same bits."""
+        """Whether a lane pass (Hertz + Mindlin, linear + linear history; eight AVX-512
+        lanes, or four AVX2 lanes on CPUs without AVX-512) may be used (default
+        ``True``); switch it off to compare with the scalar pass: the results are the
+        same bits."""
     @lanes.setter
     def lanes(self, on: bool) -> None: ...
     def lanes_apply(self) -> bool:
         """Whether the pair pass takes the lane pass: the law is Hertz (either damping
         term) + Mindlin, or linear + linear history; one material, no reach, no rolling
-        or fractional state; the CPU has AVX-512 (F, VL, BW, DQ); and the bed's list
-        window fits the cache (on larger beds the scalar pass with its prefetch is
-        faster)."""
+        or fractional state; and the CPU has either AVX-512 (F, VL, BW, DQ), where the
+        bed's list window must also fit the cache or the list have the compact layout
+        (on larger full-layout beds the scalar pass with its prefetch is faster), or
+        AVX2 and FMA, whose four-lane pass prefetches for itself and takes every bed."""
     @property
     def wall_cull(self) -> bool:
         """Whether the gather skips, per chunk of 512 particles, the walls that none of

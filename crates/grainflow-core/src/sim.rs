@@ -117,12 +117,14 @@ pub struct Engine {
     /// [`Engine::chunk_boxes`]).
     #[serde(skip)]
     chunk_box: (u64, Vec<([V3; 2], f64)>),
-    /// Use only the baseline pair and gather passes (not the AVX-512 variants), for
-    /// comparisons; not part of the state (the variants give the same bits).
+    /// Use only the baseline pair and gather passes (not the AVX-512 or AVX2 variants,
+    /// nor the lane passes), for comparisons; not part of the state (the variants give
+    /// the same bits).
     #[serde(skip)]
     pub baseline_only: bool,
-    /// Use the AVX-512 lane pass for Hertz + Mindlin where it applies (see
-    /// [`Engine::lanes_apply`]); off for comparisons. Not part of the state (the same
+    /// Use a lane pass (AVX-512, or AVX2 on CPUs without it) for Hertz + Mindlin and
+    /// linear + linear history where it applies (see [`Engine::lanes_apply`]); off for
+    /// comparisons. Not part of the state (the same
     /// bits either way).
     #[serde(skip, default = "yes")]
     pub lanes: bool,

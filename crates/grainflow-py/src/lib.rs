@@ -129,7 +129,8 @@ impl Engine {
         self.inner.threads()
     }
 
-    /// Whether the AVX-512 lane pass may be used (default true; the same bits either way).
+    /// Whether a lane pass (AVX-512, or AVX2 without it) may be used (default true; the
+    /// same bits either way).
     #[getter]
     fn lanes(&self) -> bool {
         self.inner.lanes
@@ -139,7 +140,7 @@ impl Engine {
         self.inner.lanes = on;
     }
 
-    /// Whether the next pair pass takes the AVX-512 lane pass (this law, this CPU).
+    /// Whether the next pair pass takes a lane pass (this law, this CPU).
     fn lanes_apply(&self) -> bool {
         self.inner.lanes_apply()
     }
