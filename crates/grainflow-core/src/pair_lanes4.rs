@@ -27,8 +27,12 @@ use crate::sim::PairCtx;
 use crate::vec3::*;
 use std::arch::x86_64::*;
 
-/// Queue capacity (the scan flushes it when full).
-const QCAP: usize = 256;
+/// Queue capacity (the scan flushes it when full): also how far ahead of the kernel the
+/// scan's prefetches run. On the 80k bench bed (AMD EPYC, Zen 3) the pair pass took
+/// 109-115 ns per particle-step with 512, 116-123 with 256, 112-131 with 128, 135-146
+/// with 64 and 116-119 with 1024 (fresh processes alternated); the 1e3 and 1e6 scaling
+/// beds were the same with 256 and 512.
+const QCAP: usize = 512;
 
 /// The touching pairs waiting for the kernel (structure of arrays), with four entries
 /// of room past [`QCAP`] for the last batch's padding.
