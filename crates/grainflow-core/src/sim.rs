@@ -144,6 +144,11 @@ pub struct Engine {
     /// part of the state (the same bits either way).
     #[serde(skip)]
     pub stream_sums: Option<bool>,
+    /// Take the four-lane AVX2 pass (`pair_lanes4`) even where the CPU has the AVX-512
+    /// of the eight-lane one, so that the bit tests cover it on such CPUs too; for
+    /// comparisons, not part of the state (the same bits either way).
+    #[serde(skip)]
+    pub lanes4_only: bool,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -319,6 +324,7 @@ impl Engine {
             wall_cull: true,
             prefetch: None,
             stream_sums: None,
+            lanes4_only: false,
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -995,7 +1001,7 @@ impl Engine {
             && !nl.with_frac
             && !nl.with_scalar
             && lanes_fit(self.particles.len(), nl.j.len())
-            && if lanes_isa() {
+            && if self.eight_lanes() {
                 // beds beyond the cache: the scalar pass with its prefetch is faster (1e6
                 // scaling bed: 56 against 69 to 79 ns per particle-step for the pair
                 // pass), unless the compact layout leaves the lanes fewer slots to stream
@@ -1007,6 +1013,13 @@ impl Engine {
                 // (`pair_lanes4`); a prefetch forced on takes the scalar pass
                 self.prefetch != Some(true)
             }
+    }
+
+    /// Whether a lane pass takes eight AVX-512 lanes (`pair_lanes`, [`lanes_isa`])
+    /// rather than four AVX2 lanes (`pair_lanes4`, [`lanes4_isa`], or
+    /// [`Engine::lanes4_only`]).
+    fn eight_lanes(&self) -> bool {
+        lanes_isa() && !(self.lanes4_only && lanes4_isa())
     }
 
     /// Evaluate every force and torque at the current state.
@@ -1021,8 +1034,9 @@ impl Engine {
     fn compute_pair_forces(&mut self, update_history: bool) {
         let dt = if update_history { self.dt } else { 0.0 };
         let lanes_apply = self.lanes_apply();
+        let eight = self.eight_lanes();
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = lanes_apply;
+        let _ = (lanes_apply, eight);
         let n = self.particles.len();
         let passes = self.passes.clone();
         let p = &mut self.particles;
@@ -1152,7 +1166,7 @@ impl Engine {
                 debug_assert!(nk == NK_HERTZ || nk == NK_HERTZ_ABS || nk == NK_LINEAR);
                 let lc = &ctx;
                 // the linear spring-dashpot + linear history, or Hertz + Mindlin
-                let f = match (nk == NK_LINEAR, nl.local_adds, lanes_isa()) {
+                let f = match (nk == NK_LINEAR, nl.local_adds, eight) {
                     (true, false, true) => crate::pair_lanes::lanes_chunk::<true, false>,
                     (false, false, true) => crate::pair_lanes::lanes_chunk::<false, false>,
                     (true, true, true) => crate::pair_lanes::lanes_chunk::<true, true>,

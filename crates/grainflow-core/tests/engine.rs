@@ -334,7 +334,8 @@ fn auto_dt_resolves_a_stiff_tangential_spring() {
 }
 
 /// The AVX-512 variants of the pair and gather passes (`pair_chunk_wide`,
-/// `gather_chunk_wide`), the AVX-512 lane pass (`pair_lanes`), and the passes with their
+/// `gather_chunk_wide`), the AVX-512 lane pass (`pair_lanes`), the four-lane AVX2 pass
+/// (`pair_lanes4`, forced with `lanes4_only` on a CPU with AVX-512), and the passes with their
 /// prefetches forced on, give the same bits as the baseline passes: a dense polydisperse
 /// lattice on a floor under gravity, periodic in x and y (Hertz and Mindlin, with the
 /// LAMMPS gran/hertz/history damping and again with relative damping from a
@@ -346,7 +347,8 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
     let (m, a) = (8usize, 1.0e-3);
     // 0: Hertz + Mindlin with the LAMMPS damping; 1: the same with relative damping (a
     // restitution maps onto it); 2: linear spring-dashpot + linear history spring
-    let run = |baseline: bool, prefetch: bool, lanes: bool, law: u8| {
+    // lanes: 0 off, 1 the CPU's lane pass, 2 the four-lane pass (even with AVX-512)
+    let run = |baseline: bool, prefetch: bool, lanes: u8, law: u8| {
         let l = m as f64 * a;
         let normal = if law == 2 {
             NormalKind::Linear
@@ -376,12 +378,13 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         e.add_particles(shaken_stack(m, a)).unwrap();
         e.baseline_only = baseline;
         e.prefetch = Some(prefetch);
-        e.lanes = lanes;
+        e.lanes = lanes > 0;
+        e.lanes4_only = lanes == 2;
         // the lane pass takes this law wherever the CPU has AVX-512 BW and DQ and the
         // pass does not prefetch
         assert_eq!(
             e.lanes_apply(),
-            lanes
+            lanes > 0
                 && !baseline
                 && !prefetch
                 && (grainflow_core::sim::lanes_isa() || grainflow_core::sim::lanes4_isa())
@@ -395,7 +398,7 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         (e, most)
     };
     for law in [0, 1, 2] {
-        let (a, most) = run(true, false, false, law);
+        let (a, most) = run(true, false, 0, law);
         assert!(most > 500, "too few contacts: {most}");
         // left to itself, a bed this small (512 particles) prefetches in neither pass,
         // and the L2 size read from the system is plausible
@@ -406,13 +409,14 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         );
         assert!(!a.nlist.prefetch_pays() && !a.nlist.stream_prefetch_pays());
         assert!(a.nlist.mean_reach_ahead > 0.0);
-        // the wide scalar pass (with and without prefetch), the lane pass, and the
-        // baseline with prefetch
+        // the wide scalar pass (with and without prefetch), the lane pass, the
+        // four-lane pass, and the baseline with prefetch
         let others = [
-            run(false, false, false, law),
-            run(false, true, false, law),
-            run(false, false, true, law),
-            run(true, true, true, law),
+            run(false, false, 0, law),
+            run(false, true, 0, law),
+            run(false, false, 1, law),
+            run(false, false, 2, law),
+            run(true, true, 1, law),
         ];
         for (b, _) in others {
             assert_eq!(a.particles.pos, b.particles.pos);
@@ -848,6 +852,14 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         assert_eq!(scalar.particles.vel, loc.particles.vel);
         assert_eq!(scalar.particles.omega, loc.particles.omega);
         assert_eq!(scalar.nlist.hist, loc.nlist.hist);
+        // the four-lane pass, also where the CPU has the eight-lane one
+        let mut four = make(law, true, 1);
+        four.lanes4_only = true;
+        four.run_steps(301).unwrap();
+        assert_eq!(four.particles.pos, loc.particles.pos);
+        assert_eq!(four.particles.vel, loc.particles.vel);
+        assert_eq!(four.particles.omega, loc.particles.omega);
+        assert_eq!(four.nlist.hist, loc.nlist.hist);
         if loc.lanes_apply() {
             // the lane pass's row sums with streaming stores (the engine takes them on
             // large beds only): the same bits
