@@ -23,9 +23,10 @@
 //! add the same numbers in the same order as the scalar pass.
 //!
 //! The gain is smaller than the lane count suggests (about 20 % of the pair pass on the
-//! 80k bench, see `docs/decisions/deterministic-forces.md`): the pass moves about
-//! 600 B per particle and step, and on this project's machine that traffic, not the
-//! arithmetic, sets most of its time. Its stores matter most (each waits in the store
+//! 80k bench on the Intel Xeon it was measured on, see
+//! `docs/decisions/deterministic-forces.md`): the pass moves about 600 B per particle
+//! and step, and that traffic, not the arithmetic, sets most of its time. (On CPUs
+//! without AVX-512, `pair_lanes4` takes its place.) Its stores matter most (each waits in the store
 //! buffer for its line), so every record is written with one masked vector store.
 
 use crate::contact::{self, PairLaw, NK_HERTZ, NK_LINEAR, TK_LINEAR, TK_MINDLIN};
