@@ -181,15 +181,24 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
             }
             *tq = t;
             // what the kernel reads and writes for this pair, up to a queue's length
-            // later: the partner's velocities and the pair's slot (a prefetch of an
-            // address inside the arrays reads nothing). On the 80k bench bed, whose
-            // state does not fit a 32 MB L3, the pair pass takes 116 instead of 167 ns
-            // per particle-step; on beds in the cache it costs nothing measurable.
+            // later: the partner's velocities and the pair's slot, the first and the
+            // last byte of each record (a 24-byte record crosses a line boundary at 2
+            // of its 8 offsets, a 48-byte slot at 2 of 4; a prefetch of an address
+            // inside the arrays reads nothing). On the 80k bench bed, whose state does
+            // not fit a 32 MB L3, the pair pass takes 116 instead of 167 ns per
+            // particle-step with the first bytes, and 104-109 against 110-116 with the
+            // last ones too; on beds in the cache it costs nothing measurable.
             let sa = *c.rev_pos.get_unchecked(k);
-            _mm_prefetch::<_MM_HINT_T0>(c.vel.as_ptr().add(j) as *const i8);
-            _mm_prefetch::<_MM_HINT_T0>(c.omega.as_ptr().add(j) as *const i8);
+            let pv = c.vel.as_ptr().add(j) as *const i8;
+            let pw = c.omega.as_ptr().add(j) as *const i8;
+            _mm_prefetch::<_MM_HINT_T0>(pv);
+            _mm_prefetch::<_MM_HINT_T0>(pv.add(23));
+            _mm_prefetch::<_MM_HINT_T0>(pw);
+            _mm_prefetch::<_MM_HINT_T0>(pw.add(23));
             if sa != LOCAL {
-                _mm_prefetch::<_MM_HINT_T0>(c.pairs_ptr.0.add(sa as usize) as *const i8);
+                let ps = c.pairs_ptr.0.add(sa as usize) as *const i8;
+                _mm_prefetch::<_MM_HINT_T0>(ps);
+                _mm_prefetch::<_MM_HINT_T0>(ps.add(47));
             }
             // the entry is written either way; it stays in the queue where it touches
             let n = q.len;
