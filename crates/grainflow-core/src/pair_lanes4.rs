@@ -47,6 +47,19 @@ struct Queue {
     len: usize,
 }
 
+impl Queue {
+    /// Entry `from` into entry `to`.
+    #[inline(always)]
+    fn copy_entry(&mut self, from: usize, to: usize) {
+        self.k[to] = self.k[from];
+        self.i[to] = self.i[from];
+        self.j[to] = self.j[from];
+        self.dx[to] = self.dx[from];
+        self.dy[to] = self.dy[from];
+        self.dz[to] = self.dz[from];
+    }
+}
+
 thread_local! {
     /// Each worker thread's queue.
     static QUEUE: std::cell::RefCell<Box<Queue>> = std::cell::RefCell::new(Box::new(Queue {
@@ -170,11 +183,12 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
             // the scalar test is `r2 >= rs * rs` for apart, so NaN counts as touching
             let apart = r2 >= rs * rs;
             let t = !apart;
+            // the pair's slot (`LOCAL`: none, in the compact layout)
+            let sa = *c.rev_pos.get_unchecked(k);
             let tq = touched.get_unchecked_mut(k - base);
             if *tq && !t {
                 // a contact that ended since the last step: clear what it left
                 *out.hist.get_unchecked_mut(k - base) = [0.0; 3];
-                let sa = *c.rev_pos.get_unchecked(k);
                 if sa != LOCAL {
                     *c.pairs_ptr.0.add(sa as usize) = PairData::default();
                 }
@@ -188,7 +202,6 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
             // not fit a 32 MB L3, the pair pass takes 116 instead of 167 ns per
             // particle-step with the first bytes, and 104-109 against 110-116 with the
             // last ones too; on beds in the cache it costs nothing measurable.
-            let sa = *c.rev_pos.get_unchecked(k);
             let pv = c.vel.as_ptr().add(j) as *const i8;
             let pw = c.omega.as_ptr().add(j) as *const i8;
             _mm_prefetch::<_MM_HINT_T0>(pv);
@@ -239,24 +252,14 @@ unsafe fn flush<const LIN: bool, const LA: bool>(
         if rest > 0 {
             // the padding lanes compute the first entry again and are not retired
             for l in full + rest..full + 4 {
-                q.k[l] = q.k[full];
-                q.i[l] = q.i[full];
-                q.j[l] = q.j[full];
-                q.dx[l] = q.dx[full];
-                q.dy[l] = q.dy[full];
-                q.dz[l] = q.dz[full];
+                q.copy_entry(full, l);
             }
             kernel::<LIN, LA>(c, q, full, rest, out);
         }
         q.len = 0;
     } else {
         for l in 0..rest {
-            q.k[l] = q.k[full + l];
-            q.i[l] = q.i[full + l];
-            q.j[l] = q.j[full + l];
-            q.dx[l] = q.dx[full + l];
-            q.dy[l] = q.dy[full + l];
-            q.dz[l] = q.dz[full + l];
+            q.copy_entry(full + l, l);
         }
         q.len = rest;
     }
@@ -317,8 +320,8 @@ unsafe fn kernel<const LIN: bool, const LA: bool>(
     let r2 = ad(ad(mu(dx, dx), mu(dy, dy)), mu(dz, dz));
     let rs = ad(ri, rj);
     let one = _mm256_set1_pd(1.0);
-    // [R*, m*] as `reduced_pair`
-    let reff = _mm256_div_pd(mu(ri, rj), ad(ri, rj));
+    // [R*, m*] as `reduced_pair` (R_i + R_j is `rs`)
+    let reff = _mm256_div_pd(mu(ri, rj), rs);
     let isum = ad(imi, imj);
     let meff = _mm256_div_pd(one, isum);
     // two frozen particles: the other formula, in the scalar code

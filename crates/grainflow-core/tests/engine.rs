@@ -380,8 +380,8 @@ fn wide_passes_match_the_baseline_bit_for_bit() {
         e.prefetch = Some(prefetch);
         e.lanes = lanes > 0;
         e.lanes4_only = lanes == 2;
-        // the lane pass takes this law wherever the CPU has AVX-512 BW and DQ and the
-        // pass does not prefetch
+        // a lane pass takes this law wherever the CPU has AVX-512 (F, VL, BW, DQ) or
+        // AVX2 and FMA, and the pass is not made to prefetch
         assert_eq!(
             e.lanes_apply(),
             lanes > 0
