@@ -177,6 +177,14 @@ class Engine:
     @wall_cull.setter
     def wall_cull(self, on: bool) -> None: ...
     @property
+    def front_prefetch(self) -> bool:
+        """Whether the four-lane (AVX2) pair pass prefetches, at each row, the position,
+        radius and ``1/m`` of the particle that far ahead which the rows just ahead will
+        first meet as a partner (the list's 99th percentile of the rows' reach ahead;
+        default ``True``); switch it off to compare: the results are the same bits."""
+    @front_prefetch.setter
+    def front_prefetch(self, on: bool) -> None: ...
+    @property
     def stream_sums(self) -> bool | None:
         """Whether the lane pass of the compact pair layout writes each block's force and
         torque sums with streaming stores, which skip reading the old lines: ``None``

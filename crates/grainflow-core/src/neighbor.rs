@@ -175,6 +175,13 @@ pub struct NeighborList {
     /// [`NeighborList::sync_derived`]).
     #[serde(skip)]
     pub mean_reach_ahead: f64,
+    /// How many rows ahead of the current one the four-lane pair pass prefetches the
+    /// position, radius and `1/m` of a particle, so that they are in the cache when a
+    /// row first meets it as a partner: the 99th percentile over the rows with pairs of
+    /// their reach ahead (`max j - i`) plus [`FRONT_MARGIN`]; 0 without pairs. Not
+    /// stored in checkpoints (see [`NeighborList::sync_derived`]).
+    #[serde(skip)]
+    pub front: usize,
 }
 
 /// Cell grid geometry for one build.
@@ -320,6 +327,10 @@ impl Grid {
     }
 }
 
+/// Rows added to the reach ahead for [`NeighborList::front`]: the prefetch then comes a
+/// little before the row that first meets the particle, not in the same row.
+pub const FRONT_MARGIN: usize = 64;
+
 /// List entries ahead of the current one whose partner data and reverse slot the pair
 /// pass prefetches (when [`NeighborList::prefetch_pays`]).
 pub const PREFETCH_AHEAD: usize = 24;
@@ -400,6 +411,7 @@ impl NeighborList {
         let total = self.j.len();
         let mut step_row = vec![0u32; total.div_ceil(8)];
         let mut row_delta = vec![0u8; total];
+        let mut reaches: Vec<u32> = Vec::with_capacity(n);
         for i in 0..n {
             let (s, e) = (self.row_start[i] as usize, self.row_start[i + 1] as usize);
             for k in s..e {
@@ -409,14 +421,23 @@ impl NeighborList {
                 row_delta[k] = (i - step_row[k / 8] as usize).min(255) as u8;
             }
             if let Some(&jmax) = self.j[s..e].iter().max() {
-                sum += (jmax as u64).saturating_sub(i as u64);
+                let r = (jmax as u64).saturating_sub(i as u64);
+                sum += r;
                 rows += 1;
+                reaches.push(r.min(u32::MAX as u64) as u32);
             }
         }
         self.mean_reach_ahead = if rows > 0 {
             sum as f64 / rows as f64
         } else {
             0.0
+        };
+        // the 99th percentile of the reach ahead, and a little more
+        self.front = if reaches.is_empty() {
+            0
+        } else {
+            let q = (reaches.len() - 1) * 99 / 100;
+            *reaches.select_nth_unstable(q).1 as usize + FRONT_MARGIN
         };
         self.step_row = step_row;
         self.row_delta = row_delta;
@@ -820,6 +841,39 @@ mod tests {
         v.sort_unstable();
         v.dedup();
         v
+    }
+
+    /// [`NeighborList::front`]: the 99th percentile of the rows' reach ahead (rows
+    /// without pairs left out) plus the margin; 0 for a list without pairs.
+    #[test]
+    fn front_is_the_reach_percentile() {
+        // 201 rows: row i (even) reaches i + 10 for i <= 190, one row reaches far, the
+        // odd rows are empty
+        let n = 201;
+        let mut row_start = vec![0u32];
+        let mut j = Vec::new();
+        for i in 0..n {
+            if i % 2 == 0 && i + 10 < n {
+                j.extend([i as u32 + 1, (i + 10) as u32]);
+            }
+            row_start.push(j.len() as u32);
+        }
+        // row 0 reaches far instead: 1 of 96 rows, above the 99th percentile (the
+        // mean would be 11.5, the largest 150)
+        j[1] = 150;
+        let mut nl = NeighborList {
+            row_start,
+            j,
+            ..Default::default()
+        };
+        nl.sync_derived();
+        assert_eq!(nl.front, 10 + FRONT_MARGIN);
+        let mut empty = NeighborList {
+            row_start: vec![0; 5],
+            ..Default::default()
+        };
+        empty.sync_derived();
+        assert_eq!(empty.front, 0);
     }
 
     /// The runs cover exactly the 3 x 3 x 3 neighbourhood (wrapped or clipped), each

@@ -165,8 +165,21 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
     let base = out.base;
     let pos = c.pos;
     let radius = c.radius;
+    let front = c.front;
     for i in first..last {
         let (s, e) = (c.row_start[i] as usize, c.row_start[i + 1] as usize);
+        // the state that rows a little ahead first meet as a partner: on the 80k bench
+        // bed the particles of the next layer, about 3,500 rows ahead, come from memory
+        // at that first meeting (the per-entry prefetches below come too late for the
+        // scan's own loads of x_j and R_j). Position, radius and 1/m; velocity and spin
+        // are prefetched per entry. Pair pass 108.6 against 116.0 ns per particle-step
+        // (medians of 12 alternated windows in one process, AMD EPYC Zen 3).
+        if front > 0 && i + front < c.n {
+            let f = i + front;
+            _mm_prefetch::<_MM_HINT_T0>(pos.as_ptr().add(f) as *const i8);
+            _mm_prefetch::<_MM_HINT_T0>(radius.as_ptr().add(f) as *const i8);
+            _mm_prefetch::<_MM_HINT_T0>(c.inv_mass.as_ptr().add(f) as *const i8);
+        }
         let xi = *pos.get_unchecked(i);
         let ri = *radius.get_unchecked(i);
         for k in s..e {

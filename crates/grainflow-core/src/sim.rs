@@ -149,6 +149,12 @@ pub struct Engine {
     /// comparisons, not part of the state (the same bits either way).
     #[serde(skip)]
     pub lanes4_only: bool,
+    /// Prefetch, in the four-lane pair pass, the state of the particle
+    /// [`NeighborList::front`] rows ahead (its position, radius and `1/m`, which the
+    /// scan and the kernel first read when a row meets it as a partner); off for
+    /// comparisons. Not part of the state (the same bits either way).
+    #[serde(skip, default = "yes")]
+    pub front_prefetch: bool,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -325,6 +331,7 @@ impl Engine {
             prefetch: None,
             stream_sums: None,
             lanes4_only: false,
+            front_prefetch: true,
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -1105,6 +1112,7 @@ impl Engine {
                 shift,
                 shifts,
                 reach: nl.reach,
+                front: if self.front_prefetch { nl.front } else { 0 },
                 prefetch: self.prefetch.unwrap_or_else(|| nl.prefetch_pays()),
                 local_adds: nl.local_adds,
                 stream_sums: self.stream_sums.unwrap_or_else(|| nl.stream_sums_pay()),
@@ -1537,6 +1545,9 @@ pub(crate) struct PairCtx<'a> {
     pub(crate) mass: &'a [f64],
     pub(crate) inv_mass: &'a [f64],
     pub(crate) reach: f64,
+    /// Rows ahead at which the four-lane pass prefetches the particles' state
+    /// ([`NeighborList::front`]; 0: not).
+    pub(crate) front: usize,
     /// Prefetch partners and reverse slots [`PREFETCH_AHEAD`] entries ahead.
     pub(crate) prefetch: bool,
     /// The list's [`NeighborList::local_adds`] (the pass's blocks are then

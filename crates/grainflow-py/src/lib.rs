@@ -156,6 +156,17 @@ impl Engine {
         self.inner.wall_cull = on;
     }
 
+    /// Whether the four-lane pair pass prefetches the state of the particles a row
+    /// ahead meets first (default true; the same bits either way).
+    #[getter]
+    fn front_prefetch(&self) -> bool {
+        self.inner.front_prefetch
+    }
+    #[setter]
+    fn set_front_prefetch(&mut self, on: bool) {
+        self.inner.front_prefetch = on;
+    }
+
     /// Streaming stores of the row sums in the compact layout's lane pass: None (the
     /// engine's choice by bed size), or forced on or off (the same bits either way).
     #[getter]
