@@ -407,7 +407,6 @@ impl NeighborList {
     /// ([`NeighborList::mean_reach_ahead`]).
     pub fn sync_derived(&mut self) {
         let n = self.row_start.len().saturating_sub(1);
-        let (mut sum, mut rows) = (0u64, 0u64);
         let total = self.j.len();
         let mut step_row = vec![0u32; total.div_ceil(8)];
         let mut row_delta = vec![0u8; total];
@@ -420,17 +419,15 @@ impl NeighborList {
                 }
                 row_delta[k] = (i - step_row[k / 8] as usize).min(255) as u8;
             }
+            // each row's reach ahead (j > i in every row)
             if let Some(&jmax) = self.j[s..e].iter().max() {
-                let r = (jmax as u64).saturating_sub(i as u64);
-                sum += r;
-                rows += 1;
-                reaches.push(r.min(u32::MAX as u64) as u32);
+                reaches.push(jmax.saturating_sub(i as u32));
             }
         }
-        self.mean_reach_ahead = if rows > 0 {
-            sum as f64 / rows as f64
-        } else {
+        self.mean_reach_ahead = if reaches.is_empty() {
             0.0
+        } else {
+            reaches.iter().map(|&r| r as u64).sum::<u64>() as f64 / reaches.len() as f64
         };
         // the 99th percentile of the reach ahead, and a little more
         self.front = if reaches.is_empty() {

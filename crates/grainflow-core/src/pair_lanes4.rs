@@ -172,7 +172,7 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
         // bed the particles of the next layer, about 3,500 rows ahead, come from memory
         // at that first meeting (the per-entry prefetches below come too late for the
         // scan's own loads of x_j and R_j). Position, radius and 1/m; velocity and spin
-        // are prefetched per entry. Pair pass 108.6 against 116.0 ns per particle-step
+        // are prefetched per entry. Pair pass 104.2 against 113.6 ns per particle-step
         // (medians of 12 alternated windows in one process, AMD EPYC Zen 3).
         if front > 0 && i + front < c.n {
             let f = i + front;
