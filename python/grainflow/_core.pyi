@@ -185,6 +185,14 @@ class Engine:
     @front_prefetch.setter
     def front_prefetch(self, on: bool) -> None: ...
     @property
+    def plain_gather(self) -> bool:
+        """Whether the gather runs each chunk of 512 particles whose walls are all out
+        of reach, and which has no rolling or twisting couples, in a loop without the
+        wall and couple code (default ``True``); switch it off to compare: the results
+        are the same bits."""
+    @plain_gather.setter
+    def plain_gather(self, on: bool) -> None: ...
+    @property
     def stream_sums(self) -> bool | None:
         """Whether the lane pass of the compact pair layout writes each block's force and
         torque sums with streaming stores, which skip reading the old lines: ``None``

@@ -155,6 +155,12 @@ pub struct Engine {
     /// comparisons. Not part of the state (the same bits either way).
     #[serde(skip, default = "yes")]
     pub front_prefetch: bool,
+    /// Run the gather's chunks whose walls are all out of reach and which have no
+    /// rolling or twisting couples in a loop without the wall and couple code
+    /// (`gather_plain`: the same operations, in the same order); off for comparisons.
+    /// Not part of the state (the same bits either way).
+    #[serde(skip, default = "yes")]
+    pub plain_gather: bool,
 }
 
 /// Serde adapter: the configuration travels as JSON text inside binary checkpoints
@@ -332,6 +338,7 @@ impl Engine {
             stream_sums: None,
             lanes4_only: false,
             front_prefetch: true,
+            plain_gather: true,
             config,
         };
         e.set_threads(e.config.threads)?;
@@ -1322,6 +1329,17 @@ impl Engine {
             .count()
     }
 
+    /// How many gather chunks the next evaluation runs in the plain loop (see
+    /// [`Engine::plain_gather`]; in lanes first where [`Engine::gather_lane_blocks`]
+    /// counts them), at the current state: a diagnostic.
+    pub fn gather_plain_blocks(&mut self) -> usize {
+        let (on, couples, nw) = (self.plain_gather, self.nlist.with_couples, self.walls.len());
+        self.chunk_culls()
+            .into_iter()
+            .filter(|&cull| takes_plain(on, couples, nw, cull))
+            .count()
+    }
+
     /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
     /// forces.
     ///
@@ -1372,6 +1390,7 @@ impl Engine {
             frac_scale: self.frac_scale,
             stream_prefetch: self.prefetch.unwrap_or_else(|| nl.stream_prefetch_pays()),
             lanes,
+            plain: self.plain_gather,
             pairs: &nl.pairs,
             rev_start: &nl.rev_start,
             rev_pair: &nl.rev_pair,
@@ -1999,6 +2018,13 @@ fn tail_in_lanes(lanes: bool, with_couples: bool, nw: usize, cull: u64) -> bool 
     lanes && !with_couples && cull.count_ones() as usize == nw
 }
 
+/// Whether a gather chunk whose walls out of reach are `cull` takes the plain loop
+/// ([`gather_plain`]): [`Engine::plain_gather`] is on, there are no rolling or
+/// twisting couples, and every wall is out of reach.
+fn takes_plain(plain: bool, with_couples: bool, nw: usize, cull: u64) -> bool {
+    plain && !with_couples && cull.count_ones() as usize == nw
+}
+
 /// The walls (bit w for wall w; none beyond 64 walls) that no particle of a gather chunk
 /// can reach in this step: the chunk's box of positions at the list build lies farther
 /// from the plane than half the skin (the rebuild test keeps every particle that close
@@ -2091,6 +2117,8 @@ struct GatherCtx<'a> {
     /// Use the lane tail (`gather_lanes`) where a block allows it: [`Engine::lanes`],
     /// not [`Engine::baseline_only`], and the CPU has the instructions ([`lanes_isa`]).
     lanes: bool,
+    /// [`Engine::plain_gather`].
+    plain: bool,
     pairs: &'a [PairData],
     rev_start: &'a [u32],
     rev_pair: &'a [u32],
@@ -2154,6 +2182,121 @@ unsafe fn gather_chunk_v3(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) ->
     gather_chunk(ctx, c, ch)
 }
 
+/// A gather chunk's particle arrays ([`gather_plain`]).
+struct GatherIo<'a> {
+    fo: &'a mut [V3],
+    to: &'a mut [V3],
+    pc: &'a mut [V3],
+    vc: &'a mut [V3],
+    wc: &'a mut [V3],
+}
+
+/// What [`gather_plain`] reads besides the particle arrays: the chunk's slices
+/// (`rev_start` one longer) and the step's constants.
+struct GatherStatic<'a> {
+    radius: &'a [f64],
+    mass: &'a [f64],
+    inv_mass: &'a [f64],
+    refp: &'a [V3],
+    rev_start: &'a [u32],
+    pairs: &'a [PairData],
+    nw: usize,
+    g: V3,
+    gb: f64,
+    inertia_factor: f64,
+    half: f64,
+    open: bool,
+    dt_full: f64,
+    stream_prefetch: bool,
+}
+
+/// [`gather_chunk`]'s loop from particle `k_first` for a chunk whose walls are all out
+/// of reach and which has no rolling or twisting couples: each wall adds `+0`, as the
+/// apart-and-free path does, and the rest is the same operations in the same order
+/// (the same bits). Returns the first non-finite slot (or `bad` as given) and the
+/// largest squared displacement (from `m2`).
+#[inline(always)]
+fn gather_plain(
+    st: &GatherStatic<'_>,
+    io: &mut GatherIo<'_>,
+    o: usize,
+    k_first: usize,
+    mut bad: usize,
+    mut m2: f64,
+) -> (usize, f64) {
+    let len = io.fo.len();
+    let (fo, to, pc) = (&mut io.fo[..len], &mut io.to[..len], &mut io.pc[..len]);
+    let (vc, wc) = (&mut io.vc[..len], &mut io.wc[..len]);
+    let (radius, mass, inv_mass) = (&st.radius[..len], &st.mass[..len], &st.inv_mass[..len]);
+    let rev_start = &st.rev_start[..len + 1];
+    let have_ref = !st.refp.is_empty();
+    let pairs = st.pairs;
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = st.stream_prefetch;
+    for k in k_first..len {
+        #[cfg(target_arch = "x86_64")]
+        if st.stream_prefetch {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let ka = (k + GATHER_AHEAD).min(len - 1);
+            let sa = rev_start[ka] as usize;
+            let sp = pairs.as_ptr().wrapping_add(sa) as *const i8;
+            // SAFETY: prefetches only (see gather_chunk)
+            unsafe {
+                for off in [0, 64, 128] {
+                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
+                }
+                _mm_prefetch::<_MM_HINT_T0>(fo.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(to.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(pc.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(vc.as_ptr().add(ka) as *const i8);
+                _mm_prefetch::<_MM_HINT_T0>(wc.as_ptr().add(ka) as *const i8);
+            }
+        }
+        let (mut f, mut cs) = (fo[k], to[k]);
+        for pd in &pairs[rev_start[k] as usize..rev_start[k + 1] as usize] {
+            f = sub(f, pd.force);
+            cs = add(cs, pd.cross);
+        }
+        let ri = radius[k];
+        let mut t = scale(cs, -ri);
+        for _ in 0..st.nw {
+            f = add(f, [0.0; 3]);
+        }
+        let m = mass[k];
+        let inertia = inertia_of(st.inertia_factor, m, ri);
+        f = add(f, scale(st.g, m));
+        let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
+        if st.gb > 0.0 {
+            f = sub(f, scale(v, st.gb * m));
+            t = sub(t, scale(w, st.gb * inertia));
+        }
+        fo[k] = f;
+        to[k] = t;
+        let im = inv_mass[k];
+        let ii = inv_inertia_of(im, inertia);
+        let half = st.half;
+        for a in 0..3 {
+            v[a] += half * f[a] * im;
+            w[a] += half * t[a] * ii;
+        }
+        let sum = ((v[0] + v[1]) + (v[2] + w[0])) + ((w[1] + w[2]) + (x[0] + x[1])) + x[2];
+        if bad == usize::MAX && !sum.is_finite() {
+            bad = o + k;
+        }
+        if st.open {
+            open_step(&mut x, &mut v, &mut w, f, t, im, ii, half, st.dt_full);
+            if have_ref {
+                let d2 = norm2(sub(x, st.refp[k]));
+                if d2 > m2 {
+                    m2 = d2;
+                }
+            }
+        }
+        (vc[k], wc[k], pc[k]) = (v, w, x);
+    }
+    (bad, m2)
+}
+
 /// The gather pass over chunk `c` (particles `c * CHUNK..`): each particle's row sum
 /// minus its reverse pair forces, its walls, gravity and background damping, in this
 /// order; then the closing half kick and, with `kick = Some((_, true))`, the next
@@ -2186,6 +2329,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         frac_scale,
         stream_prefetch,
         lanes,
+        plain,
         pairs,
         rev_start,
         rev_pair,
@@ -2269,6 +2413,31 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = lanes;
+    if let Some((half, open)) = kick {
+        if takes_plain(plain, with_couples, walls.len(), cull) {
+            // every wall out of reach, no couples: the loop below without its wall and
+            // couple code (the same operations in the same order)
+            let mut io = GatherIo { fo, to, pc, vc, wc };
+            let st = GatherStatic {
+                radius,
+                mass,
+                inv_mass,
+                refp,
+                rev_start,
+                pairs,
+                nw: walls.len(),
+                g,
+                gb,
+                inertia_factor,
+                half,
+                open,
+                dt_full,
+                stream_prefetch,
+            };
+            let (b, d2) = gather_plain(&st, &mut io, o, k_first, bad, m2);
+            return (b, d2);
+        }
+    }
     for k in k_first..len {
         let i = o + k;
         let (vi, wi) = (vc[k], wc[k]);

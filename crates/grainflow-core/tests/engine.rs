@@ -590,12 +590,13 @@ fn walls_out_of_reach_are_skipped_bit_for_bit() {
 /// between a floor and a lid that oscillates far above, under gravity and background
 /// damping, with Hertz + Mindlin; with the lanes on and off, through list rebuilds.
 /// Non-finite state is caught at the same particle both ways. On a CPU without AVX-512
-/// both runs take the scalar passes (and the test says so).
+/// both runs take the scalar passes (and the test says so). The same for the plain loop
+/// (`Engine::plain_gather`, the same blocks on any CPU): on and off, with the lanes off.
 #[test]
 fn gather_lanes_match_the_scalar_gather_bit_for_bit() {
     let (m, layers, a) = (11usize, 15usize, 1.0e-3);
     let l = m as f64 * a;
-    let build = |lanes: bool| {
+    let build = |lanes: bool, plain: bool| {
         let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 0.05]);
         c.gravity = [0.0, 0.0, -9.81];
         c.background_damping = 3.0;
@@ -614,6 +615,7 @@ fn gather_lanes_match_the_scalar_gather_bit_for_bit() {
         ];
         let mut e = Engine::new(c).unwrap();
         e.lanes = lanes;
+        e.plain_gather = plain;
         let np = lattice((m, layers, a, 2e-4), 21, |s, _| {
             let r = a * (0.49 - 0.03 * lcg(s));
             let v = [
@@ -626,40 +628,46 @@ fn gather_lanes_match_the_scalar_gather_bit_for_bit() {
         e.add_particles(np).unwrap();
         e
     };
-    let run = |lanes: bool| {
-        let mut e = build(lanes);
+    let run = |lanes: bool, plain: bool| {
+        let mut e = build(lanes, plain);
         e.run_steps(1).unwrap();
-        let blocks = e.gather_lane_blocks();
+        let blocks = (e.gather_lane_blocks(), e.gather_plain_blocks());
         e.run_steps(2000).unwrap();
         (e, blocks)
     };
-    let ((on, blocks), (off, none)) = (run(true), run(false));
+    let ((on, (blocks, _)), (off, (none, no_plain))) = (run(true, false), run(false, false));
+    let (plain, (_, plains)) = run(false, true);
     assert_eq!(on.particles.len(), 1815);
-    assert_eq!(none, 0);
+    assert_eq!((none, no_plain), (0, 0));
     if grainflow_core::sim::lanes_isa() {
         // the blocks above the floor's reach and below the lid's
         assert!(blocks >= 2, "lane blocks {blocks}");
     } else {
-        eprintln!("no AVX-512 on this CPU: both runs used the scalar gather");
+        eprintln!("no AVX-512 on this CPU: the lane runs used the scalar gather");
     }
+    // the same blocks, on any CPU
+    assert!(plains >= 2, "plain blocks {plains}");
     assert!(on.nlist.builds > 1, "builds {}", on.nlist.builds);
-    assert_eq!(on.particles.pos, off.particles.pos);
-    assert_eq!(on.particles.vel, off.particles.vel);
-    assert_eq!(on.particles.omega, off.particles.omega);
-    assert_eq!(on.particles.force, off.particles.force);
-    assert_eq!(on.particles.torque, off.particles.torque);
-    assert_eq!(on.nlist.hist, off.nlist.hist);
-    assert_eq!(on.observables(), off.observables());
-    // a NaN spin in the middle of a lane block: the same error both ways
-    let fail = |lanes: bool| {
-        let mut e = build(lanes);
+    for other in [&on, &plain] {
+        assert_eq!(other.particles.pos, off.particles.pos);
+        assert_eq!(other.particles.vel, off.particles.vel);
+        assert_eq!(other.particles.omega, off.particles.omega);
+        assert_eq!(other.particles.force, off.particles.force);
+        assert_eq!(other.particles.torque, off.particles.torque);
+        assert_eq!(other.nlist.hist, off.nlist.hist);
+        assert_eq!(other.observables(), off.observables());
+    }
+    // a NaN spin in the middle of a lane (or plain) block: the same error every way
+    let fail = |lanes: bool, plain: bool| {
+        let mut e = build(lanes, plain);
         e.run_steps(10).unwrap();
         e.particles.omega[700] = [f64::NAN, 0.0, 0.0];
         e.run_steps(5).unwrap_err().to_string()
     };
-    let (a, b) = (fail(true), fail(false));
+    let (a, b, c) = (fail(true, false), fail(false, false), fail(false, true));
     assert!(a.contains("non-finite"), "{a}");
     assert_eq!(a, b);
+    assert_eq!(c, b);
 }
 
 /// The lane pass scans the list eight entries at a time across rows, each lane's row

@@ -167,6 +167,17 @@ impl Engine {
         self.inner.front_prefetch = on;
     }
 
+    /// Whether the gather runs the chunks with every wall out of reach and no couples
+    /// in its plain loop (default true; the same bits either way).
+    #[getter]
+    fn plain_gather(&self) -> bool {
+        self.inner.plain_gather
+    }
+    #[setter]
+    fn set_plain_gather(&mut self, on: bool) {
+        self.inner.plain_gather = on;
+    }
+
     /// Streaming stores of the row sums in the compact layout's lane pass: None (the
     /// engine's choice by bed size), or forced on or off (the same bits either way).
     #[getter]
