@@ -2182,6 +2182,92 @@ unsafe fn gather_chunk_v3(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) ->
     gather_chunk(ctx, c, ch)
 }
 
+/// Prefetch what the gather reads [`GATHER_AHEAD`] particles after `k` of its chunk: the
+/// first four reverse slots of that particle (192 B) and its lines of the chunk's rows
+/// (`rows`: force, torque, position, velocity, spin).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gather_prefetch(k: usize, rev_start: &[u32], pairs: &[PairData], rows: [&[V3]; 5]) {
+    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+    let len = rows[0].len();
+    let ka = (k + GATHER_AHEAD).min(len - 1);
+    let sp = pairs.as_ptr().wrapping_add(rev_start[ka] as usize) as *const i8;
+    // SAFETY: prefetches only (of addresses in or just past the arrays: a prefetch
+    // never faults and reads nothing)
+    unsafe {
+        for off in [0, 64, 128] {
+            _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
+        }
+        for r in rows {
+            _mm_prefetch::<_MM_HINT_T0>(r.as_ptr().wrapping_add(ka) as *const i8);
+        }
+    }
+}
+
+/// One particle's body forces added to its force `f` and torque `t`: gravity `m g`,
+/// then background damping `-γ_b m v`, `-γ_b I ω` where `gb = γ_b > 0`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn body_forces(f: V3, t: V3, v: V3, w: V3, m: f64, inertia: f64, g: V3, gb: f64) -> (V3, V3) {
+    let mut f = add(f, scale(g, m));
+    let mut t = t;
+    if gb > 0.0 {
+        f = sub(f, scale(v, gb * m));
+        t = sub(t, scale(w, gb * inertia));
+    }
+    (f, t)
+}
+
+/// The half kick that closes a step (`half = dt/2`) and, with `open`, the next step's
+/// opening half kick and drift over `dt` ([`open_step`]).
+#[derive(Clone, Copy)]
+struct KickStep {
+    half: f64,
+    open: bool,
+    dt: f64,
+}
+
+/// The end of one particle's gather (slot `i`): the closing half kick of its velocity
+/// and spin, the finite test of its state (the first non-finite slot into `bad`) and,
+/// with `step.open`, the next opening kick and drift and the largest squared
+/// displacement from `refp` (its position at the list build) into `m2`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn close_particle(
+    i: usize,
+    (v, w, x): (&mut V3, &mut V3, &mut V3),
+    f: V3,
+    t: V3,
+    im: f64,
+    inertia: f64,
+    step: KickStep,
+    refp: Option<V3>,
+    (bad, m2): (&mut usize, &mut f64),
+) {
+    let ii = inv_inertia_of(im, inertia);
+    let half = step.half;
+    for a in 0..3 {
+        v[a] += half * f[a] * im;
+        w[a] += half * t[a] * ii;
+    }
+    // one test for nine numbers: a sum of finite numbers is finite (unless it
+    // overflows, which is as bad); summed as a tree, a shorter chain of dependent adds
+    let sum = ((v[0] + v[1]) + (v[2] + w[0])) + ((w[1] + w[2]) + (x[0] + x[1])) + x[2];
+    if *bad == usize::MAX && !sum.is_finite() {
+        *bad = i;
+    }
+    if step.open {
+        open_step(x, v, w, f, t, im, ii, half, step.dt);
+        if let Some(r) = refp {
+            // max that skips NaN, as f64::max (a NaN is caught above)
+            let d2 = norm2(sub(*x, r));
+            if d2 > *m2 {
+                *m2 = d2;
+            }
+        }
+    }
+}
+
 /// A gather chunk's particle arrays ([`gather_plain`]).
 struct GatherIo<'a> {
     fo: &'a mut [V3],
@@ -2236,21 +2322,7 @@ fn gather_plain(
     for k in k_first..len {
         #[cfg(target_arch = "x86_64")]
         if st.stream_prefetch {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let ka = (k + GATHER_AHEAD).min(len - 1);
-            let sa = rev_start[ka] as usize;
-            let sp = pairs.as_ptr().wrapping_add(sa) as *const i8;
-            // SAFETY: prefetches only (see gather_chunk)
-            unsafe {
-                for off in [0, 64, 128] {
-                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
-                }
-                _mm_prefetch::<_MM_HINT_T0>(fo.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(to.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(pc.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(vc.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(wc.as_ptr().add(ka) as *const i8);
-            }
+            gather_prefetch(k, rev_start, pairs, [&*fo, &*to, &*pc, &*vc, &*wc]);
         }
         let (mut f, mut cs) = (fo[k], to[k]);
         for pd in &pairs[rev_start[k] as usize..rev_start[k + 1] as usize] {
@@ -2258,40 +2330,34 @@ fn gather_plain(
             cs = add(cs, pd.cross);
         }
         let ri = radius[k];
-        let mut t = scale(cs, -ri);
+        let t = scale(cs, -ri);
         for _ in 0..st.nw {
             f = add(f, [0.0; 3]);
         }
         let m = mass[k];
         let inertia = inertia_of(st.inertia_factor, m, ri);
-        f = add(f, scale(st.g, m));
         let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
-        if st.gb > 0.0 {
-            f = sub(f, scale(v, st.gb * m));
-            t = sub(t, scale(w, st.gb * inertia));
-        }
+        let (f, t) = body_forces(f, t, v, w, m, inertia, st.g, st.gb);
         fo[k] = f;
         to[k] = t;
         let im = inv_mass[k];
-        let ii = inv_inertia_of(im, inertia);
-        let half = st.half;
-        for a in 0..3 {
-            v[a] += half * f[a] * im;
-            w[a] += half * t[a] * ii;
-        }
-        let sum = ((v[0] + v[1]) + (v[2] + w[0])) + ((w[1] + w[2]) + (x[0] + x[1])) + x[2];
-        if bad == usize::MAX && !sum.is_finite() {
-            bad = o + k;
-        }
-        if st.open {
-            open_step(&mut x, &mut v, &mut w, f, t, im, ii, half, st.dt_full);
-            if have_ref {
-                let d2 = norm2(sub(x, st.refp[k]));
-                if d2 > m2 {
-                    m2 = d2;
-                }
-            }
-        }
+        let step = KickStep {
+            half: st.half,
+            open: st.open,
+            dt: st.dt_full,
+        };
+        let refp = if have_ref { Some(st.refp[k]) } else { None };
+        close_particle(
+            o + k,
+            (&mut v, &mut w, &mut x),
+            f,
+            t,
+            im,
+            inertia,
+            step,
+            refp,
+            (&mut bad, &mut m2),
+        );
         (vc[k], wc[k], pc[k]) = (v, w, x);
     }
     (bad, m2)
@@ -2445,23 +2511,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         let (mut f, mut cs) = (fo[k], to[k]);
         #[cfg(target_arch = "x86_64")]
         if stream_prefetch {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let ka = (k + GATHER_AHEAD).min(len - 1);
-            let sa = rev_start[ka] as usize;
-            let sp = pairs.as_ptr().wrapping_add(sa) as *const i8;
-            // SAFETY: prefetches only (of addresses in or just past the
-            // arrays: a prefetch never faults and reads nothing)
-            unsafe {
-                // the particle's first four reverse slots (192 B)
-                for off in [0, 64, 128] {
-                    _mm_prefetch::<_MM_HINT_T0>(sp.wrapping_add(off));
-                }
-                _mm_prefetch::<_MM_HINT_T0>(fo.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(to.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(pc.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(vc.as_ptr().add(ka) as *const i8);
-                _mm_prefetch::<_MM_HINT_T0>(wc.as_ptr().add(ka) as *const i8);
-            }
+            gather_prefetch(k, rev_start, pairs, [&*fo, &*to, &*pc, &*vc, &*wc]);
         }
         let rev = rev_start[k] as usize..rev_start[k + 1] as usize;
         // pair forces are stored in reverse-index order: a sequential read
@@ -2596,41 +2646,30 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
         // body forces
         let m = mass[k];
         let inertia = inertia_of(inertia_factor, m, ri);
-        f = add(f, scale(g, m));
-        if gb > 0.0 {
-            f = sub(f, scale(vi, gb * m));
-            t = sub(t, scale(wi, gb * inertia));
-        }
+        let (f, t) = body_forces(f, t, vi, wi, m, inertia, g, gb);
         fo[k] = f;
         to[k] = t;
         if let Some((half, open)) = kick {
-            let im = inv_mass[k];
-            let ii = inv_inertia_of(im, inertia);
             // worked on in registers and stored once: a store of single
             // components read back as a pair stalls (no store forwarding)
             let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
-            for a in 0..3 {
-                v[a] += half * f[a] * im;
-                w[a] += half * t[a] * ii;
-            }
-            // one test for nine numbers: a sum of finite numbers is finite
-            // (unless it overflows, which is as bad); summed as a tree,
-            // a shorter chain of dependent adds
-            let sum = ((v[0] + v[1]) + (v[2] + w[0])) + ((w[1] + w[2]) + (x[0] + x[1])) + x[2];
-            if bad == usize::MAX && !sum.is_finite() {
-                bad = i;
-            }
-            if open {
-                // the next step's opening half kick and drift
-                open_step(&mut x, &mut v, &mut w, f, t, im, ii, half, dt_full);
-                if have_ref {
-                    // max that skips NaN, as f64::max (a NaN is caught above)
-                    let d2 = norm2(sub(x, refp[k]));
-                    if d2 > m2 {
-                        m2 = d2;
-                    }
-                }
-            }
+            let step = KickStep {
+                half,
+                open,
+                dt: dt_full,
+            };
+            let refp = if have_ref { Some(refp[k]) } else { None };
+            close_particle(
+                i,
+                (&mut v, &mut w, &mut x),
+                f,
+                t,
+                inv_mass[k],
+                inertia,
+                step,
+                refp,
+                (&mut bad, &mut m2),
+            );
             (vc[k], wc[k], pc[k]) = (v, w, x);
         }
     }
