@@ -1436,11 +1436,13 @@ impl Engine {
             // `wide_isa` found the CPU has it.
             unsafe {
                 let ch = GatherChunk {
-                    fo: parts.force.range(o, e),
-                    pc: parts.pos.range(o, e),
-                    to: parts.torque.range(o, e),
-                    vc: parts.vel.range(o, e),
-                    wc: parts.omega.range(o, e),
+                    io: GatherIo {
+                        fo: parts.force.range(o, e),
+                        to: parts.torque.range(o, e),
+                        pc: parts.pos.range(o, e),
+                        vc: parts.vel.range(o, e),
+                        wc: parts.omega.range(o, e),
+                    },
                     recs: &mut parts.wall_recs.range(c, c + 1)[0],
                     added: &mut parts.wall_added.range(c, c + 1)[0],
                     wp: parts.wall_partial.range(c * wstride, (c + 1) * wstride),
@@ -2138,14 +2140,10 @@ struct GatherParts {
 }
 
 /// One chunk's slices of the arrays the gather pass writes: the particles' force,
-/// position, torque, velocity and spin; the chunk's wall records and its buffer for
+/// torque, position, velocity and spin; the chunk's wall records and its buffer for
 /// records that form; the chunk's partial sums of the wall forces.
 struct GatherChunk<'a> {
-    fo: &'a mut [V3],
-    pc: &'a mut [V3],
-    to: &'a mut [V3],
-    vc: &'a mut [V3],
-    wc: &'a mut [V3],
+    io: GatherIo<'a>,
     recs: &'a mut Vec<WallContact>,
     added: &'a mut Vec<WallContact>,
     wp: &'a mut [V3],
@@ -2268,32 +2266,14 @@ fn close_particle(
     }
 }
 
-/// A gather chunk's particle arrays ([`gather_plain`]).
+/// A gather chunk's slices of the particle arrays it writes: force, torque, position,
+/// velocity and spin.
 struct GatherIo<'a> {
     fo: &'a mut [V3],
     to: &'a mut [V3],
     pc: &'a mut [V3],
     vc: &'a mut [V3],
     wc: &'a mut [V3],
-}
-
-/// What [`gather_plain`] reads besides the particle arrays: the chunk's slices
-/// (`rev_start` one longer) and the step's constants.
-struct GatherStatic<'a> {
-    radius: &'a [f64],
-    mass: &'a [f64],
-    inv_mass: &'a [f64],
-    refp: &'a [V3],
-    rev_start: &'a [u32],
-    pairs: &'a [PairData],
-    nw: usize,
-    g: V3,
-    gb: f64,
-    inertia_factor: f64,
-    half: f64,
-    open: bool,
-    dt_full: f64,
-    stream_prefetch: bool,
 }
 
 /// [`gather_chunk`]'s loop from particle `k_first` for a chunk whose walls are all out
@@ -2303,25 +2283,31 @@ struct GatherStatic<'a> {
 /// largest squared displacement (from `m2`).
 #[inline(always)]
 fn gather_plain(
-    st: &GatherStatic<'_>,
+    ctx: &GatherCtx<'_>,
     io: &mut GatherIo<'_>,
     o: usize,
     k_first: usize,
-    mut bad: usize,
-    mut m2: f64,
+    step: KickStep,
+    (mut bad, mut m2): (usize, f64),
 ) -> (usize, f64) {
     let len = io.fo.len();
     let (fo, to, pc) = (&mut io.fo[..len], &mut io.to[..len], &mut io.pc[..len]);
     let (vc, wc) = (&mut io.vc[..len], &mut io.wc[..len]);
-    let (radius, mass, inv_mass) = (&st.radius[..len], &st.mass[..len], &st.inv_mass[..len]);
-    let rev_start = &st.rev_start[..len + 1];
-    let have_ref = !st.refp.is_empty();
-    let pairs = st.pairs;
+    let (radius, mass) = (&ctx.radius[o..o + len], &ctx.mass[o..o + len]);
+    let inv_mass = &ctx.inv_mass[o..o + len];
+    let rev_start = &ctx.rev_start[o..o + len + 1];
+    let have_ref = !ctx.refp.is_empty();
+    let refp = if have_ref {
+        &ctx.refp[o..o + len]
+    } else {
+        &ctx.refp[..0]
+    };
+    let (pairs, nw, g, gb) = (ctx.pairs, ctx.walls.len(), ctx.g, ctx.gb);
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = st.stream_prefetch;
+    let _ = ctx.stream_prefetch;
     for k in k_first..len {
         #[cfg(target_arch = "x86_64")]
-        if st.stream_prefetch {
+        if ctx.stream_prefetch {
             gather_prefetch(k, rev_start, pairs, [&*fo, &*to, &*pc, &*vc, &*wc]);
         }
         let (mut f, mut cs) = (fo[k], to[k]);
@@ -2331,22 +2317,17 @@ fn gather_plain(
         }
         let ri = radius[k];
         let t = scale(cs, -ri);
-        for _ in 0..st.nw {
+        for _ in 0..nw {
             f = add(f, [0.0; 3]);
         }
         let m = mass[k];
-        let inertia = inertia_of(st.inertia_factor, m, ri);
+        let inertia = inertia_of(ctx.inertia_factor, m, ri);
         let (mut v, mut w, mut x) = (vc[k], wc[k], pc[k]);
-        let (f, t) = body_forces(f, t, v, w, m, inertia, st.g, st.gb);
+        let (f, t) = body_forces(f, t, v, w, m, inertia, g, gb);
         fo[k] = f;
         to[k] = t;
         let im = inv_mass[k];
-        let step = KickStep {
-            half: st.half,
-            open: st.open,
-            dt: st.dt_full,
-        };
-        let refp = if have_ref { Some(st.refp[k]) } else { None };
+        let rk = if have_ref { Some(refp[k]) } else { None };
         close_particle(
             o + k,
             (&mut v, &mut w, &mut x),
@@ -2355,7 +2336,7 @@ fn gather_plain(
             im,
             inertia,
             step,
-            refp,
+            rk,
             (&mut bad, &mut m2),
         );
         (vc[k], wc[k], pc[k]) = (v, w, x);
@@ -2405,11 +2386,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
     #[cfg(not(target_arch = "x86_64"))]
     let _ = stream_prefetch;
     let GatherChunk {
-        fo,
-        pc,
-        to,
-        vc,
-        wc,
+        io: GatherIo { fo, to, pc, vc, wc },
         recs,
         added,
         wp,
@@ -2484,23 +2461,12 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
             // every wall out of reach, no couples: the loop below without its wall and
             // couple code (the same operations in the same order)
             let mut io = GatherIo { fo, to, pc, vc, wc };
-            let st = GatherStatic {
-                radius,
-                mass,
-                inv_mass,
-                refp,
-                rev_start,
-                pairs,
-                nw: walls.len(),
-                g,
-                gb,
-                inertia_factor,
+            let step = KickStep {
                 half,
                 open,
-                dt_full,
-                stream_prefetch,
+                dt: dt_full,
             };
-            let (b, d2) = gather_plain(&st, &mut io, o, k_first, bad, m2);
+            let (b, d2) = gather_plain(ctx, &mut io, o, k_first, step, (bad, m2));
             return (b, d2);
         }
     }
