@@ -1315,29 +1315,34 @@ impl Engine {
         self.lanes && !self.baseline_only && lanes_isa()
     }
 
+    /// How many gather chunks are [`free_of_walls`] at the current state.
+    fn chunks_free_of_walls(&mut self) -> usize {
+        let (couples, nw) = (self.nlist.with_couples, self.walls.len());
+        self.chunk_culls()
+            .into_iter()
+            .filter(|&cull| free_of_walls(couples, nw, cull))
+            .count()
+    }
+
     /// How many gather blocks the next evaluation runs in lanes (see
     /// [`tail_in_lanes`]), at the current state: a diagnostic.
     pub fn gather_lane_blocks(&mut self) -> usize {
-        let (on, couples, nw) = (
-            self.gather_lanes_on(),
-            self.nlist.with_couples,
-            self.walls.len(),
-        );
-        self.chunk_culls()
-            .into_iter()
-            .filter(|&cull| tail_in_lanes(on, couples, nw, cull))
-            .count()
+        if self.gather_lanes_on() {
+            self.chunks_free_of_walls()
+        } else {
+            0
+        }
     }
 
     /// How many gather chunks the next evaluation runs in the plain loop (see
     /// [`Engine::plain_gather`]; in lanes first where [`Engine::gather_lane_blocks`]
     /// counts them), at the current state: a diagnostic.
     pub fn gather_plain_blocks(&mut self) -> usize {
-        let (on, couples, nw) = (self.plain_gather, self.nlist.with_couples, self.walls.len());
-        self.chunk_culls()
-            .into_iter()
-            .filter(|&cull| takes_plain(on, couples, nw, cull))
-            .count()
+        if self.plain_gather {
+            self.chunks_free_of_walls()
+        } else {
+            0
+        }
     }
 
     /// Pass 2: per particle, sum its pair forces in a fixed order, add walls and body
@@ -2012,19 +2017,24 @@ fn pair_chunk<const NK: u8, const TK: u8>(
     }
 }
 
-/// Whether a gather block runs in lanes (`gather_lanes`): the lanes are on
-/// ([`Engine::gather_lanes_on`]), there are no rolling or twisting couples, and `cull`
-/// (from [`walls_out_of_reach`], which sets only bits below the wall count) holds every
-/// one of the `nw` walls (true without walls).
-fn tail_in_lanes(lanes: bool, with_couples: bool, nw: usize, cull: u64) -> bool {
-    lanes && !with_couples && cull.count_ones() as usize == nw
+/// Whether a gather chunk needs none of the wall and couple code: there are no rolling
+/// or twisting couples, and `cull` (from [`walls_out_of_reach`], which sets only bits
+/// below the wall count) holds every one of the `nw` walls (true without walls). Such a
+/// chunk runs in lanes ([`tail_in_lanes`]) or in the plain loop ([`takes_plain`]).
+fn free_of_walls(with_couples: bool, nw: usize, cull: u64) -> bool {
+    !with_couples && cull.count_ones() as usize == nw
 }
 
-/// Whether a gather chunk whose walls out of reach are `cull` takes the plain loop
-/// ([`gather_plain`]): [`Engine::plain_gather`] is on, there are no rolling or
-/// twisting couples, and every wall is out of reach.
+/// Whether a gather block runs in lanes (`gather_lanes`): the lanes are on
+/// ([`Engine::gather_lanes_on`]) and the block is [`free_of_walls`].
+fn tail_in_lanes(lanes: bool, with_couples: bool, nw: usize, cull: u64) -> bool {
+    lanes && free_of_walls(with_couples, nw, cull)
+}
+
+/// Whether a gather chunk takes the plain loop ([`gather_plain`]):
+/// [`Engine::plain_gather`] is on and the chunk is [`free_of_walls`].
 fn takes_plain(plain: bool, with_couples: bool, nw: usize, cull: u64) -> bool {
-    plain && !with_couples && cull.count_ones() as usize == nw
+    plain && free_of_walls(with_couples, nw, cull)
 }
 
 /// The walls (bit w for wall w; none beyond 64 walls) that no particle of a gather chunk
@@ -2624,7 +2634,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 open,
                 dt: dt_full,
             };
-            let refp = if have_ref { Some(refp[k]) } else { None };
+            let rk = if have_ref { Some(refp[k]) } else { None };
             close_particle(
                 i,
                 (&mut v, &mut w, &mut x),
@@ -2633,7 +2643,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 inv_mass[k],
                 inertia,
                 step,
-                refp,
+                rk,
                 (&mut bad, &mut m2),
             );
             (vc[k], wc[k], pc[k]) = (v, w, x);
