@@ -1,24 +1,18 @@
 //! The lane pass of [`crate::pair_lanes`] for CPUs with AVX2 and FMA but without
 //! AVX-512 (most AMD Zen 1 to 3 and many Intel cores): four contacts per vector instead
-//! of eight, and batches of eight contacts as two vectors, for the same laws (Hertz with either damping term plus the Mindlin history
+//! of eight, for the same laws (Hertz with either damping term plus the Mindlin history
 //! spring, the linear spring-dashpot plus the linear history spring; one material, no
 //! reach, no rolling or fractional state).
 //!
 //! AVX2 has no compress and no masked gathers, so the scan here is scalar: each listed
 //! pair is tested for contact and appended to the queue without a branch (its entries
 //! are always written, the length grows by one where the pair touches). The kernel then
-//! runs the contact law on eight queued contacts at once, as two four-lane vectors
-//! whose operations alternate ([`Pair`]), so eight chains of long-latency operations
-//! (`sqrt(r²)`, `1/r`, the history rotation's division and square root, the spring's
-//! square root, the Coulomb cap) advance together; the scalar pass
+//! runs the contact law on four queued contacts at once, so four chains of long-latency
+//! operations (`sqrt(r²)`, `1/r`, the history rotation's division and square root, the
+//! spring's square root, the Coulomb cap) advance together; the scalar pass
 //! ([`crate::sim`]'s `pair_chunk`) runs them one contact at a time, and on a core where
 //! its mispredicted contact test flushes the chain in flight (the 80k bench bed touches
-//! in about half of its listed pairs), that is most of its time. One batch of four
-//! takes more instructions than the out-of-order window holds, so batches of four ran
-//! their chains nearly one after the other; two vectors per batch took the pair pass
-//! from 111.4 to 108.0 ns per particle-step on the 80k bench bed, 73.9 to 69.7 on the
-//! dense 1e3 bed and 92.5 to 88.0 on the 1e6 bed (AMD EPYC Zen 3, medians, alternated in
-//! one process; four vectors per batch were no better than two).
+//! in about half of its listed pairs), that is most of its time.
 //!
 //! The lanes do the scalar code's operations in its order, without fused multiply-adds
 //! and with the same IEEE square roots and divisions, so every lane's result is the
@@ -40,16 +34,16 @@ use std::arch::x86_64::*;
 /// beds were the same with 256 and 512.
 const QCAP: usize = 512;
 
-/// The touching pairs waiting for the kernel (structure of arrays), with eight entries
+/// The touching pairs waiting for the kernel (structure of arrays), with four entries
 /// of room past [`QCAP`] for the last batch's padding.
 #[repr(C, align(32))]
 struct Queue {
-    k: [u32; QCAP + 8],
-    i: [u32; QCAP + 8],
-    j: [u32; QCAP + 8],
-    dx: [f64; QCAP + 8],
-    dy: [f64; QCAP + 8],
-    dz: [f64; QCAP + 8],
+    k: [u32; QCAP + 4],
+    i: [u32; QCAP + 4],
+    j: [u32; QCAP + 4],
+    dx: [f64; QCAP + 4],
+    dy: [f64; QCAP + 4],
+    dz: [f64; QCAP + 4],
     len: usize,
 }
 
@@ -69,12 +63,12 @@ impl Queue {
 thread_local! {
     /// Each worker thread's queue.
     static QUEUE: std::cell::RefCell<Box<Queue>> = std::cell::RefCell::new(Box::new(Queue {
-        k: [0; QCAP + 8],
-        i: [0; QCAP + 8],
-        j: [0; QCAP + 8],
-        dx: [0.0; QCAP + 8],
-        dy: [0.0; QCAP + 8],
-        dz: [0.0; QCAP + 8],
+        k: [0; QCAP + 4],
+        i: [0; QCAP + 4],
+        j: [0; QCAP + 4],
+        dx: [0.0; QCAP + 4],
+        dy: [0.0; QCAP + 4],
+        dz: [0.0; QCAP + 4],
         len: 0,
     }));
 }
@@ -149,7 +143,7 @@ pub(crate) unsafe fn lanes4_chunk<const LIN: bool, const LA: bool>(
             f: [0.0; 3],
             c: [0.0; 3],
         };
-        scan::<LIN, LA, W8>(c, first, last, q, &mut out, touched);
+        scan::<LIN, LA>(c, first, last, q, &mut out, touched);
     });
 }
 
@@ -159,7 +153,7 @@ pub(crate) unsafe fn lanes4_chunk<const LIN: bool, const LA: bool>(
 /// # Safety
 /// As for [`lanes4_chunk`].
 #[target_feature(enable = "avx2,fma,bmi1,bmi2")]
-unsafe fn scan<const LIN: bool, const LA: bool, V: Vx>(
+unsafe fn scan<const LIN: bool, const LA: bool>(
     c: &PairCtx<'_>,
     first: usize,
     last: usize,
@@ -242,38 +236,38 @@ unsafe fn scan<const LIN: bool, const LA: bool, V: Vx>(
             *q.dz.get_unchecked_mut(n) = dx[2];
             q.len = n + t as usize;
             if q.len == QCAP {
-                flush::<LIN, LA, V>(c, q, false, out);
+                flush::<LIN, LA>(c, q, false, out);
             }
         }
     }
-    flush::<LIN, LA, V>(c, q, true, out);
+    flush::<LIN, LA>(c, q, true, out);
     out.close_row::<LA>();
 }
 
-/// Run the kernel on the queue's full batches of `V::L` (with `all`, also on the last,
+/// Run the kernel on the queue's full batches of four (with `all`, also on the last,
 /// partial one, padded with copies of its first entry) and move what is left to the
 /// front.
 #[inline(always)]
-unsafe fn flush<const LIN: bool, const LA: bool, V: Vx>(
+unsafe fn flush<const LIN: bool, const LA: bool>(
     c: &PairCtx<'_>,
     q: &mut Queue,
     all: bool,
     out: &mut Retire<'_>,
 ) {
-    let full = q.len / V::L * V::L;
+    let full = q.len / 4 * 4;
     let mut o = 0;
     while o < full {
-        kernel::<LIN, LA, V>(c, q, o, V::L, out);
-        o += V::L;
+        kernel::<LIN, LA>(c, q, o, 4, out);
+        o += 4;
     }
     let rest = q.len - full;
     if all {
         if rest > 0 {
             // the padding lanes compute the first entry again and are not retired
-            for l in full + rest..full + V::L {
+            for l in full + rest..full + 4 {
                 q.copy_entry(full, l);
             }
-            kernel::<LIN, LA, V>(c, q, full, rest, out);
+            kernel::<LIN, LA>(c, q, full, rest, out);
         }
         q.len = 0;
     } else {
@@ -284,45 +278,9 @@ unsafe fn flush<const LIN: bool, const LA: bool, V: Vx>(
     }
 }
 
-/// A vector of `L` contact lanes: one AVX2 register (four lanes) or two (eight, the
-/// two halves' chains interleaved, so that the out-of-order window holds two batches'
-/// long-latency chains at once). Every operation is lane-wise and the same as the
-/// four-lane code's, so both give each lane the same bits.
-trait Vx: Copy {
-    /// Lanes.
-    const L: usize;
-    /// The lanes' bits in a mask.
-    const MASK: u32;
-    /// `x` in every lane.
-    unsafe fn splat(x: f64) -> Self;
-    /// `0.0` in every lane.
-    unsafe fn zero() -> Self;
-    /// `L` consecutive numbers from `p`.
-    unsafe fn load(p: *const f64) -> Self;
-    /// The lanes to `L` consecutive numbers at `p`.
-    unsafe fn store(self, p: *mut f64);
-    /// Lane `l` of `p[idx[l] + off]`.
-    unsafe fn gather(p: *const f64, idx: &[usize], off: usize) -> Self;
-    // lane-wise IEEE operations (`max` as `_mm256_max_pd`; `and`, `xor` on the bits)
-    unsafe fn add(self, o: Self) -> Self;
-    unsafe fn sub(self, o: Self) -> Self;
-    unsafe fn mul(self, o: Self) -> Self;
-    unsafe fn div(self, o: Self) -> Self;
-    unsafe fn sqrt(self) -> Self;
-    unsafe fn max(self, o: Self) -> Self;
-    unsafe fn and(self, o: Self) -> Self;
-    unsafe fn xor(self, o: Self) -> Self;
-    /// `m`'s lanes from `o`, the others from `self`.
-    unsafe fn blend(self, o: Self, m: Self) -> Self;
-    /// The comparison `P` (`_CMP_*`), all ones where it holds.
-    unsafe fn cmp<const P: i32>(self, o: Self) -> Self;
-    /// The lanes of a comparison result as bits (lane `l` in bit `l`).
-    unsafe fn bits(self) -> u32;
-}
-
 /// Four lanes of `p[idx[l] + off]`.
 #[inline(always)]
-unsafe fn g4(p: *const f64, idx: &[usize], off: usize) -> __m256d {
+unsafe fn g4(p: *const f64, idx: [usize; 4], off: usize) -> __m256d {
     _mm256_setr_pd(
         *p.add(idx[0] + off),
         *p.add(idx[1] + off),
@@ -331,220 +289,59 @@ unsafe fn g4(p: *const f64, idx: &[usize], off: usize) -> __m256d {
     )
 }
 
-impl Vx for __m256d {
-    const L: usize = 4;
-    const MASK: u32 = 0xf;
-    #[inline(always)]
-    unsafe fn splat(x: f64) -> Self {
-        _mm256_set1_pd(x)
-    }
-    #[inline(always)]
-    unsafe fn zero() -> Self {
-        _mm256_setzero_pd()
-    }
-    #[inline(always)]
-    unsafe fn load(p: *const f64) -> Self {
-        _mm256_loadu_pd(p)
-    }
-    #[inline(always)]
-    unsafe fn store(self, p: *mut f64) {
-        _mm256_storeu_pd(p, self)
-    }
-    #[inline(always)]
-    unsafe fn gather(p: *const f64, idx: &[usize], off: usize) -> Self {
-        g4(p, idx, off)
-    }
-    #[inline(always)]
-    unsafe fn add(self, o: Self) -> Self {
-        _mm256_add_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn sub(self, o: Self) -> Self {
-        _mm256_sub_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn mul(self, o: Self) -> Self {
-        _mm256_mul_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn div(self, o: Self) -> Self {
-        _mm256_div_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn sqrt(self) -> Self {
-        _mm256_sqrt_pd(self)
-    }
-    #[inline(always)]
-    unsafe fn max(self, o: Self) -> Self {
-        _mm256_max_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn and(self, o: Self) -> Self {
-        _mm256_and_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn xor(self, o: Self) -> Self {
-        _mm256_xor_pd(self, o)
-    }
-    #[inline(always)]
-    unsafe fn blend(self, o: Self, m: Self) -> Self {
-        _mm256_blendv_pd(self, o, m)
-    }
-    #[inline(always)]
-    unsafe fn cmp<const P: i32>(self, o: Self) -> Self {
-        _mm256_cmp_pd::<P>(self, o)
-    }
-    #[inline(always)]
-    unsafe fn bits(self) -> u32 {
-        _mm256_movemask_pd(self) as u32
-    }
-}
-
-/// Twice the lanes of `A`, as two of them (eight lanes: two AVX2 registers).
-#[derive(Clone, Copy)]
-struct Pair<A>(A, A);
-
-/// Eight lanes: the kernel's batch.
-type W8 = Pair<__m256d>;
-
-macro_rules! pair_bin {
-    ($name:ident) => {
-        #[inline(always)]
-        unsafe fn $name(self, o: Self) -> Self {
-            Pair(self.0.$name(o.0), self.1.$name(o.1))
-        }
-    };
-}
-
-impl<A: Vx> Vx for Pair<A> {
-    const L: usize = 2 * A::L;
-    const MASK: u32 = A::MASK | (A::MASK << A::L);
-    #[inline(always)]
-    unsafe fn splat(x: f64) -> Self {
-        Pair(A::splat(x), A::splat(x))
-    }
-    #[inline(always)]
-    unsafe fn zero() -> Self {
-        Pair(A::zero(), A::zero())
-    }
-    #[inline(always)]
-    unsafe fn load(p: *const f64) -> Self {
-        Pair(A::load(p), A::load(p.add(A::L)))
-    }
-    #[inline(always)]
-    unsafe fn store(self, p: *mut f64) {
-        self.0.store(p);
-        self.1.store(p.add(A::L));
-    }
-    #[inline(always)]
-    unsafe fn gather(p: *const f64, idx: &[usize], off: usize) -> Self {
-        Pair(A::gather(p, idx, off), A::gather(p, &idx[A::L..], off))
-    }
-    pair_bin!(add);
-    pair_bin!(sub);
-    pair_bin!(mul);
-    pair_bin!(div);
-    pair_bin!(max);
-    pair_bin!(and);
-    pair_bin!(xor);
-    #[inline(always)]
-    unsafe fn sqrt(self) -> Self {
-        Pair(self.0.sqrt(), self.1.sqrt())
-    }
-    #[inline(always)]
-    unsafe fn blend(self, o: Self, m: Self) -> Self {
-        Pair(self.0.blend(o.0, m.0), self.1.blend(o.1, m.1))
-    }
-    #[inline(always)]
-    unsafe fn cmp<const P: i32>(self, o: Self) -> Self {
-        Pair(self.0.cmp::<P>(o.0), self.1.cmp::<P>(o.1))
-    }
-    #[inline(always)]
-    unsafe fn bits(self) -> u32 {
-        self.0.bits() | (self.1.bits() << A::L)
-    }
-}
-
+/// The lanes of a comparison result as bits (lane `l` in bit `l`).
 #[inline(always)]
-unsafe fn ad<V: Vx>(a: V, b: V) -> V {
-    a.add(b)
-}
-#[inline(always)]
-unsafe fn sb<V: Vx>(a: V, b: V) -> V {
-    a.sub(b)
-}
-#[inline(always)]
-unsafe fn mu<V: Vx>(a: V, b: V) -> V {
-    a.mul(b)
+unsafe fn bits(m: __m256d) -> u32 {
+    _mm256_movemask_pd(m) as u32
 }
 
-/// The contact law on queue entries `o..o + V::L` (the first `n` retired), then their
-/// retire in order. `V::L` is at most 8 (the index and output arrays).
+/// The contact law on queue entries `o..o + 4` (the first `n` retired), then their
+/// retire in order.
 #[inline(always)]
-unsafe fn kernel<const LIN: bool, const LA: bool, V: Vx>(
+unsafe fn kernel<const LIN: bool, const LA: bool>(
     c: &PairCtx<'_>,
     q: &Queue,
     o: usize,
     n: usize,
     out: &mut Retire<'_>,
 ) {
-    debug_assert!(V::L <= 8 && n <= V::L);
     let base = out.base;
     let law = &c.table[0];
-    let zero = V::zero();
-    let ld = |a: &[f64; QCAP + 8]| V::load(a.as_ptr().add(o));
-    let (dx, dy, dz): (V, V, V) = (ld(&q.dx), ld(&q.dy), ld(&q.dz));
-    let iv: [usize; 8] = std::array::from_fn(|l| q.i[o + l % V::L] as usize);
-    let jv: [usize; 8] = std::array::from_fn(|l| q.j[o + l % V::L] as usize);
+    let zero = _mm256_setzero_pd();
+    let ld = |a: &[f64; QCAP + 4]| _mm256_loadu_pd(a.as_ptr().add(o));
+    let (dx, dy, dz) = (ld(&q.dx), ld(&q.dy), ld(&q.dz));
+    let iv: [usize; 4] = std::array::from_fn(|l| q.i[o + l] as usize);
+    let jv: [usize; 4] = std::array::from_fn(|l| q.j[o + l] as usize);
     let i3 = iv.map(|i| 3 * i);
     let j3 = jv.map(|j| 3 * j);
-    let h3: [usize; 8] = std::array::from_fn(|l| 3 * (q.k[o + l % V::L] as usize - base));
+    let h3: [usize; 4] = std::array::from_fn(|l| 3 * (q.k[o + l] as usize - base));
     let vp = c.vel.as_ptr() as *const f64;
     let wp = c.omega.as_ptr() as *const f64;
     let rp = c.radius.as_ptr();
     let imp = c.inv_mass.as_ptr();
     let hp = out.hist.as_ptr() as *const f64;
-    let (vjx, vjy, vjz) = (
-        V::gather(vp, &j3, 0),
-        V::gather(vp, &j3, 1),
-        V::gather(vp, &j3, 2),
-    );
-    let (wjx, wjy, wjz) = (
-        V::gather(wp, &j3, 0),
-        V::gather(wp, &j3, 1),
-        V::gather(wp, &j3, 2),
-    );
-    let (vix, viy, viz) = (
-        V::gather(vp, &i3, 0),
-        V::gather(vp, &i3, 1),
-        V::gather(vp, &i3, 2),
-    );
-    let (wix, wiy, wiz) = (
-        V::gather(wp, &i3, 0),
-        V::gather(wp, &i3, 1),
-        V::gather(wp, &i3, 2),
-    );
-    let (ri, rj) = (V::gather(rp, &iv, 0), V::gather(rp, &jv, 0));
-    let (imi, imj) = (V::gather(imp, &iv, 0), V::gather(imp, &jv, 0));
-    let (hx, hy, hz) = (
-        V::gather(hp, &h3, 0),
-        V::gather(hp, &h3, 1),
-        V::gather(hp, &h3, 2),
-    );
+    let (vjx, vjy, vjz) = (g4(vp, j3, 0), g4(vp, j3, 1), g4(vp, j3, 2));
+    let (wjx, wjy, wjz) = (g4(wp, j3, 0), g4(wp, j3, 1), g4(wp, j3, 2));
+    let (vix, viy, viz) = (g4(vp, i3, 0), g4(vp, i3, 1), g4(vp, i3, 2));
+    let (wix, wiy, wiz) = (g4(wp, i3, 0), g4(wp, i3, 1), g4(wp, i3, 2));
+    let (ri, rj) = (g4(rp, iv, 0), g4(rp, jv, 0));
+    let (imi, imj) = (g4(imp, iv, 0), g4(imp, jv, 0));
+    let (hx, hy, hz) = (g4(hp, h3, 0), g4(hp, h3, 1), g4(hp, h3, 2));
 
+    use std::arch::x86_64::{_mm256_add_pd as ad, _mm256_mul_pd as mu, _mm256_sub_pd as sb};
     // r² and R_i + R_j again, as the scan computed them (the same operations)
     let r2 = ad(ad(mu(dx, dx), mu(dy, dy)), mu(dz, dz));
     let rs = ad(ri, rj);
-    let one = V::splat(1.0);
+    let one = _mm256_set1_pd(1.0);
     // [R*, m*] as `reduced_pair` (R_i + R_j is `rs`)
-    let reff = dv(mu(ri, rj), rs);
+    let reff = _mm256_div_pd(mu(ri, rj), rs);
     let isum = ad(imi, imj);
-    let meff = dv(one, isum);
+    let meff = _mm256_div_pd(one, isum);
     // two frozen particles: the other formula, in the scalar code
-    let frozen = bits(cm::<_CMP_NGT_UQ, V>(isum, zero));
+    let frozen = bits(_mm256_cmp_pd::<_CMP_NGT_UQ>(isum, zero));
     // the normal
-    let r = vsqrt(r2);
-    let u = dv(one, r);
+    let r = _mm256_sqrt_pd(r2);
+    let u = _mm256_div_pd(one, r);
     let (nx, ny, nz) = (mu(dx, u), mu(dy, u), mu(dz, u));
     let delta = sb(rs, r);
     // relative velocity of the contact points
@@ -564,76 +361,85 @@ unsafe fn kernel<const LIN: bool, const LA: bool, V: Vx>(
     // the history rotated into the tangent plane (spring::rotate_dx)
     let hd = ad(ad(mu(hx, dx), mu(hy, dy)), mu(hz, dz));
     let h2 = ad(ad(mu(hx, hx), mu(hy, hy)), mu(hz, hz));
-    let cc = dv(hd, r2);
+    let cc = _mm256_div_pd(hd, r2);
     let (x0, y0, z0) = (sb(hx, mu(dx, cc)), sb(hy, mu(dy, cc)), sb(hz, mu(dz, cc)));
     let aa = mu(h2, r2);
     let den = sb(aa, mu(hd, hd));
-    let good = bits(cm::<_CMP_GT_OQ, V>(den, mu(V::splat(1.0e-6), aa)));
-    let fac = vsqrt(dv(aa, den));
-    let hd0m = cm::<_CMP_EQ_OQ, V>(hd, zero);
+    let good = bits(_mm256_cmp_pd::<_CMP_GT_OQ>(
+        den,
+        mu(_mm256_set1_pd(1.0e-6), aa),
+    ));
+    let fac = _mm256_sqrt_pd(_mm256_div_pd(aa, den));
+    let hd0m = _mm256_cmp_pd::<_CMP_EQ_OQ>(hd, zero);
     let hd0 = bits(hd0m);
-    let xi_x = bl(mu(x0, fac), hx, hd0m);
-    let xi_y = bl(mu(y0, fac), hy, hd0m);
-    let xi_z = bl(mu(z0, fac), hz, hd0m);
+    let xi_x = _mm256_blendv_pd(mu(x0, fac), hx, hd0m);
+    let xi_y = _mm256_blendv_pd(mu(y0, fac), hy, hd0m);
+    let xi_z = _mm256_blendv_pd(mu(z0, fac), hz, hd0m);
     // lanes for the scalar code: apart after rounding, or the rotation's rescale branch
-    let apart = bits(cm::<_CMP_LE_OQ, V>(delta, zero));
-    let slow = apart | (!hd0 & !good & V::MASK) | frozen;
+    let apart = bits(_mm256_cmp_pd::<_CMP_LE_OQ>(delta, zero));
+    let slow = apart | (!hd0 & !good & 0xf) | frozen;
     let (frep, kt, ct) = if LIN {
         // linear spring-dashpot (normal::linear::force: no cut at zero) and the linear
         // history spring (tangential::linear_history)
         let damp = ad(
-            V::splat(law.cn_abs),
-            mu(V::splat(law.cn_rel), vsqrt(mu(meff, V::splat(law.kn)))),
+            _mm256_set1_pd(law.cn_abs),
+            mu(
+                _mm256_set1_pd(law.cn_rel),
+                _mm256_sqrt_pd(mu(meff, _mm256_set1_pd(law.kn))),
+            ),
         );
-        let frep = sb(mu(V::splat(law.kn), delta), mu(damp, vn));
-        (frep, V::splat(law.kt), V::splat(law.ct))
+        let frep = sb(mu(_mm256_set1_pd(law.kn), delta), mu(damp, vn));
+        (frep, _mm256_set1_pd(law.kt), _mm256_set1_pd(law.ct))
     } else {
         // Hertz (normal::hertz::force) and Mindlin, as in the AVX-512 pass
-        let sq = vsqrt(mu(reff, delta));
-        let kns = mu(V::splat(law.kn), sq);
-        let mut damp = mu(mu(V::splat(law.cn_abs), meff), sq);
+        let sq = _mm256_sqrt_pd(mu(reff, delta));
+        let kns = mu(_mm256_set1_pd(law.kn), sq);
+        let mut damp = mu(mu(_mm256_set1_pd(law.cn_abs), meff), sq);
         if law.cn_rel != 0.0 {
-            damp = ad(damp, mu(V::splat(law.cn_rel), vsqrt(mu(meff, kns))));
+            damp = ad(
+                damp,
+                mu(_mm256_set1_pd(law.cn_rel), _mm256_sqrt_pd(mu(meff, kns))),
+            );
         }
-        let frep = mx(sb(mu(kns, delta), mu(damp, vn)), zero);
-        let kt = mu(V::splat(law.kt), sq);
-        let ct = mu(mu(V::splat(law.ct), meff), sq);
+        let frep = _mm256_max_pd(sb(mu(kns, delta), mu(damp, vn)), zero);
+        let kt = mu(_mm256_set1_pd(law.kt), sq);
+        let ct = mu(mu(_mm256_set1_pd(law.ct), meff), sq);
         (frep, kt, ct)
     };
-    let fnm = sb(frep, V::splat(law.coh));
-    let fcap = mu(V::splat(law.mu), mx(frep, zero));
+    let fnm = sb(frep, _mm256_set1_pd(law.coh));
+    let fcap = mu(_mm256_set1_pd(law.mu), _mm256_max_pd(frep, zero));
     // the history spring (tangential::spring::force)
-    let dtv = V::splat(c.dt);
+    let dtv = _mm256_set1_pd(c.dt);
     let (ex, ey, ez) = (
         ad(xi_x, mu(tx, dtv)),
         ad(xi_y, mu(ty, dtv)),
         ad(xi_z, mu(tz, dtv)),
     );
     // -k_t, exact (a sign flip)
-    let nkt = xo(kt, V::splat(-0.0));
+    let nkt = _mm256_xor_pd(kt, _mm256_set1_pd(-0.0));
     let (fx, fy, fz) = (
         sb(mu(nkt, ex), mu(ct, tx)),
         sb(mu(nkt, ey), mu(ct, ty)),
         sb(mu(nkt, ez), mu(ct, tz)),
     );
     let f2 = ad(ad(mu(fx, fx), mu(fy, fy)), mu(fz, fz));
-    let slidem = cm::<_CMP_GT_OQ, V>(f2, mu(fcap, fcap));
+    let slidem = _mm256_cmp_pd::<_CMP_GT_OQ>(f2, mu(fcap, fcap));
     let (mut fx, mut fy, mut fz) = (fx, fy, fz);
     let (mut ex, mut ey, mut ez) = (ex, ey, ez);
     if bits(slidem) != 0 {
-        let s = dv(fcap, vsqrt(f2));
+        let s = _mm256_div_pd(fcap, _mm256_sqrt_pd(f2));
         let (gx, gy, gz) = (mu(fx, s), mu(fy, s), mu(fz, s));
-        let ik = dv(V::splat(-1.0), kt);
-        let kpos = cm::<_CMP_GT_OQ, V>(kt, zero);
-        let bx = an(kpos, mu(ad(gx, mu(tx, ct)), ik));
-        let by = an(kpos, mu(ad(gy, mu(ty, ct)), ik));
-        let bz = an(kpos, mu(ad(gz, mu(tz, ct)), ik));
-        fx = bl(fx, gx, slidem);
-        fy = bl(fy, gy, slidem);
-        fz = bl(fz, gz, slidem);
-        ex = bl(ex, bx, slidem);
-        ey = bl(ey, by, slidem);
-        ez = bl(ez, bz, slidem);
+        let ik = _mm256_div_pd(_mm256_set1_pd(-1.0), kt);
+        let kpos = _mm256_cmp_pd::<_CMP_GT_OQ>(kt, zero);
+        let bx = _mm256_and_pd(kpos, mu(ad(gx, mu(tx, ct)), ik));
+        let by = _mm256_and_pd(kpos, mu(ad(gy, mu(ty, ct)), ik));
+        let bz = _mm256_and_pd(kpos, mu(ad(gz, mu(tz, ct)), ik));
+        fx = _mm256_blendv_pd(fx, gx, slidem);
+        fy = _mm256_blendv_pd(fy, gy, slidem);
+        fz = _mm256_blendv_pd(fz, gz, slidem);
+        ex = _mm256_blendv_pd(ex, bx, slidem);
+        ey = _mm256_blendv_pd(ey, by, slidem);
+        ez = _mm256_blendv_pd(ez, bz, slidem);
     }
     // the pair data: F = n F_n + F_t and n x F_t
     let px = ad(mu(nx, fnm), fx);
@@ -644,10 +450,10 @@ unsafe fn kernel<const LIN: bool, const LA: bool, V: Vx>(
     let cz = sb(mu(nx, fy), mu(ny, fx));
 
     #[repr(C, align(32))]
-    struct Lanes([[f64; 8]; 9]);
-    let mut lanes = Lanes([[0.0; 8]; 9]);
+    struct Lanes([[f64; 4]; 9]);
+    let mut lanes = Lanes([[0.0; 4]; 9]);
     for (slot, v) in lanes.0.iter_mut().zip([px, py, pz, cx, cy, cz, ex, ey, ez]) {
-        v.store(slot.as_mut_ptr());
+        _mm256_store_pd(slot.as_mut_ptr(), v);
     }
     let ov = &lanes.0;
     for l in 0..n {
@@ -711,37 +517,4 @@ unsafe fn kernel<const LIN: bool, const LA: bool, V: Vx>(
             out.c = add(out.c, cv);
         }
     }
-}
-
-#[inline(always)]
-unsafe fn dv<V: Vx>(a: V, b: V) -> V {
-    a.div(b)
-}
-#[inline(always)]
-unsafe fn vsqrt<V: Vx>(a: V) -> V {
-    a.sqrt()
-}
-#[inline(always)]
-unsafe fn mx<V: Vx>(a: V, b: V) -> V {
-    a.max(b)
-}
-#[inline(always)]
-unsafe fn bl<V: Vx>(a: V, b: V, m: V) -> V {
-    a.blend(b, m)
-}
-#[inline(always)]
-unsafe fn an<V: Vx>(a: V, b: V) -> V {
-    a.and(b)
-}
-#[inline(always)]
-unsafe fn xo<V: Vx>(a: V, b: V) -> V {
-    a.xor(b)
-}
-#[inline(always)]
-unsafe fn cm<const P: i32, V: Vx>(a: V, b: V) -> V {
-    a.cmp::<P>(b)
-}
-#[inline(always)]
-unsafe fn bits<V: Vx>(m: V) -> u32 {
-    m.bits()
 }
