@@ -2476,8 +2476,7 @@ fn gather_chunk(ctx: &GatherCtx<'_>, c: usize, ch: GatherChunk<'_>) -> (usize, f
                 open,
                 dt: dt_full,
             };
-            let (b, d2) = gather_plain(ctx, &mut io, o, k_first, step, (bad, m2));
-            return (b, d2);
+            return gather_plain(ctx, &mut io, o, k_first, step, (bad, m2));
         }
     }
     for k in k_first..len {
