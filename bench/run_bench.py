@@ -292,7 +292,12 @@ def format_thermo(results: list[dict]) -> str:
 
 
 def results_section(
-    info: dict, args, results: list[dict], notes: list[str], now: _dt.datetime | None = None
+    info: dict,
+    args,
+    results: list[dict],
+    notes: list[str],
+    now: _dt.datetime | None = None,
+    per_rep: list[str] | None = None,
 ) -> str:
     now = now or _dt.datetime.now(_dt.UTC)
     rows = build_rows(results)
@@ -319,6 +324,8 @@ def results_section(
     ]
     if spread:
         out += ["Loop times of all repetitions (s):", "", *spread, ""]
+    if per_rep:
+        out += ["Ratios within each repetition (grainflow then the peers):", "", *per_rep, ""]
     thermo = format_thermo(results)
     if thermo:
         out += ["Peer kinetic energy (translational, J) at each thermo step:", "", thermo, ""]
@@ -350,6 +357,26 @@ def best_of(runs: list[dict]) -> list[dict]:
         best[k]["loop_times_s"] = times
     order = {k: i for i, k in enumerate(["grainflow", *peers.PEERS])}
     return sorted(best.values(), key=lambda r: (r["ranks"], order.get(r["key"], 99)))
+
+
+def ratios_by_repetition(runs: list[dict]) -> list[str]:
+    """grainflow / peer within each repetition, per peer and core count (one line each).
+
+    The table's ratio divides each code's best repetition, which may come from different
+    minutes of a noisy machine; these ratios pair runs that followed each other.
+    """
+    gf = {(r["rep"], r["ranks"]): r for r in runs if r["code"] == "grainflow" and "rep" in r}
+    lines: dict[tuple, list[str]] = {}
+    for r in runs:
+        g = gf.get((r.get("rep"), r["ranks"]))
+        if r["code"] == "grainflow" or g is None:
+            continue
+        ratio = g["particle_steps_per_s"] / r["particle_steps_per_s"]
+        lines.setdefault((r["ranks"], _label(r)), []).append(f"{ratio:.2f}")
+    return [
+        f"- grainflow / {label}, {ranks} core(s): {', '.join(v)}"
+        for (ranks, label), v in sorted(lines.items())
+    ]
 
 
 # --------------------------------------------------------------------------- main
@@ -475,7 +502,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"-- grainflow, {n} thread(s), {args.steps} steps ...", flush=True)
             r = run_grainflow(n, args.steps, work, atoms, args.timeout)
             if r is not None and "error" not in r:
-                runs.append(r)
+                runs.append({**r, "rep": rep})
                 print(
                     f"   {r['particle_steps_per_s']:.3e} particle-steps/s, "
                     f"KE {r['kinetic_energy']:.6e} J"
@@ -502,13 +529,14 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 continue
             if r is not None:
-                runs.append(r)
+                runs.append({**r, "rep": rep})
                 print(
                     f"   {r['particle_steps_per_s']:.3e} particle-steps/s, "
                     f"KE {r['kinetic_energy']:.6e} J"
                 )
 
     results = best_of(runs)
+    per_rep = ratios_by_repetition(runs) if args.repeat > 1 else []
     if args.repeat > 1:
         notes.append(
             f"best of {args.repeat} repetitions (each: grainflow then the peers, every core count)"
@@ -523,6 +551,8 @@ def main(argv: list[str] | None = None) -> int:
 
     print()
     print(format_table(build_rows(results)))
+    if per_rep:
+        print("\nRatios within each repetition:\n" + "\n".join(per_rep))
     thermo = format_thermo(results)
     if thermo:
         print("\nPeer kinetic energy (translational, J) at each thermo step:\n" + thermo)
@@ -535,7 +565,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     write = not args.no_write and (args.write or not args.quick)
     if write and results:
-        append_results(results_section(info, args, results, notes), args.results)
+        append_results(results_section(info, args, results, notes, per_rep=per_rep), args.results)
         print(f"\nappended to {args.results}")
     return 0 if results else 1
 
