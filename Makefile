@@ -27,8 +27,11 @@ test-rust:
 test-python: $(STAMP)
 	cd tests && ../$(PY) -m pytest -q -p no:cacheprovider
 
+# options for run_bench.py, e.g. make bench BENCH_ARGS="--repeat 3" (see bench/README.md)
+BENCH_ARGS ?=
+
 bench: $(STAMP)
-	$(PY) bench/run_bench.py
+	$(PY) bench/run_bench.py $(BENCH_ARGS)
 
 LINT_TOOLS := $(VENV)/.lint-tools
 
