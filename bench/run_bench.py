@@ -363,16 +363,14 @@ def ratios_by_repetition(runs: list[dict]) -> list[str]:
     """grainflow / peer within each repetition, per peer and core count (one line each).
 
     The table's ratio divides each code's best repetition, which may come from different
-    minutes of a noisy machine; these ratios pair runs that followed each other.
+    minutes of a noisy machine; these ratios ([`build_rows`] of one repetition's runs)
+    pair runs that followed each other.
     """
-    gf = {(r["rep"], r["ranks"]): r for r in runs if r["code"] == "grainflow" and "rep" in r}
     lines: dict[tuple, list[str]] = {}
-    for r in runs:
-        g = gf.get((r.get("rep"), r["ranks"]))
-        if r["code"] == "grainflow" or g is None:
-            continue
-        ratio = g["particle_steps_per_s"] / r["particle_steps_per_s"]
-        lines.setdefault((r["ranks"], _label(r)), []).append(f"{ratio:.2f}")
+    for rep in sorted({r["rep"] for r in runs}):
+        for row in build_rows([r for r in runs if r["rep"] == rep]):
+            if row["ratio"] is not None:
+                lines.setdefault((row["ranks"], _label(row)), []).append(f"{row['ratio']:.2f}")
     return [
         f"- grainflow / {label}, {ranks} core(s): {', '.join(v)}"
         for (ranks, label), v in sorted(lines.items())
