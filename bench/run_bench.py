@@ -363,7 +363,7 @@ def ratios_by_repetition(runs: list[dict]) -> list[str]:
     """grainflow / peer within each repetition, per peer and core count (one line each).
 
     The table's ratio divides each code's best repetition, which may come from different
-    minutes of a noisy machine; these ratios ([`build_rows`] of one repetition's runs)
+    minutes of a noisy machine; these ratios (`build_rows` of one repetition's runs)
     pair runs that followed each other.
     """
     lines: dict[tuple, list[str]] = {}
