@@ -185,6 +185,19 @@ class Engine:
     @front_prefetch.setter
     def front_prefetch(self, on: bool) -> None: ...
     @property
+    def prune_lists(self) -> bool:
+        """Whether each neighbour-list build keeps its candidate pairs (those within the
+        skin) and the list the pair pass scans is pruned to the pairs within a tenth of
+        the skin of each other, again whenever a particle has moved half that inner skin
+        since the last prune (default ``True``; read at each build). Laws with state
+        beyond contact (reach, rolling, twisting, fractional, slot 3) are not pruned.
+        Switch it off to compare: the results are the same bits."""
+    @prune_lists.setter
+    def prune_lists(self, on: bool) -> None: ...
+    @property
+    def prunes(self) -> int:
+        """Prunes of the neighbour list so far (see ``prune_lists``)."""
+    @property
     def plain_gather(self) -> bool:
         """Whether the gather runs each chunk of 512 particles whose walls are all out
         of reach, and which has no rolling or twisting couples, in a loop without the

@@ -182,6 +182,32 @@ pub struct NeighborList {
     /// stored in checkpoints (see [`NeighborList::sync_derived`]).
     #[serde(skip)]
     pub front: usize,
+    /// Inner skin (m) of the pruned list; 0: the list is not pruned. Set by the engine
+    /// before each build (see [`NeighborList::prune`]).
+    #[serde(default)]
+    pub inner_skin: f64,
+    /// The candidate list of the last build with the full skin (row starts, partners,
+    /// image codes, in the build's order), from which [`NeighborList::prune`] draws the
+    /// pairs of the list; empty when the list is not pruned.
+    #[serde(default)]
+    pub outer_start: Vec<u32>,
+    /// Partners of the candidate list (see [`NeighborList::outer_start`]).
+    #[serde(default)]
+    pub outer_j: Vec<u32>,
+    /// Image codes of the candidate list (see [`NeighborList::outer_start`]).
+    #[serde(default)]
+    pub outer_shift: Vec<u8>,
+    /// Positions at the last prune (the reference of the inner skin's test).
+    #[serde(default)]
+    pub prune_pos: Vec<V3>,
+    /// The largest distance between a particle's position at the last prune and at the
+    /// last build ([`NeighborList::ref_pos`]): with the displacement since the prune, it
+    /// bounds the displacement since the build.
+    #[serde(default)]
+    pub prune_drift: f64,
+    /// Number of prunes so far.
+    #[serde(default)]
+    pub prunes: u64,
 }
 
 /// Cell grid geometry for one build.
@@ -726,43 +752,9 @@ impl NeighborList {
                 });
             }
         }
-        // reverse index, with local adds of the pairs whose j lies beyond i's chunk only
-        // (the pair pass adds a pair within one chunk to j's sums directly: `is_local`)
-        let local_adds = self.local_adds;
-        let slotless = |i: usize, j: usize| local_adds && is_local(i, j);
-        let mut rev_count = vec![0u32; n + 1];
-        for i in 0..n {
-            for &j in &jv[row_start[i] as usize..row_start[i + 1] as usize] {
-                if !slotless(i, j as usize) {
-                    rev_count[j as usize + 1] += 1;
-                }
-            }
-        }
-        for i in 0..n {
-            rev_count[i + 1] += rev_count[i];
-        }
-        let rev_start = rev_count.clone();
+        let (rev_start, rev_pos, rev_pair) =
+            reverse_index(&row_start, &jv, self.local_adds, self.with_couples);
         let slots = rev_start[n] as usize;
-        // rev_pos for every law (`LOCAL` for a pair within a chunk); rev_pair (its
-        // inverse) only where the gather needs it, for the per-pair couples
-        let mut rev_pos = vec![LOCAL; total as usize];
-        let mut rev_pair = vec![0u32; if self.with_couples { slots } else { 0 }];
-        {
-            let mut fill = rev_count;
-            for i in 0..n {
-                for k in row_start[i]..row_start[i + 1] {
-                    let j = jv[k as usize] as usize;
-                    if slotless(i, j) {
-                        continue;
-                    }
-                    rev_pos[k as usize] = fill[j];
-                    if self.with_couples {
-                        rev_pair[fill[j] as usize] = k;
-                    }
-                    fill[j] += 1;
-                }
-            }
-        }
         let pairs = vec![PairData::default(); slots];
         let half = domain.len.map(|l| 0.5 * l);
         let periodic = domain.periodic;
@@ -811,10 +803,222 @@ impl NeighborList {
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();
         self.builds += 1;
-        self.place_on_huge_pages(p);
-        self.sync_derived();
+        self.outer_start = Vec::new();
+        self.outer_j = Vec::new();
+        self.outer_shift = Vec::new();
+        self.prune_pos = Vec::new();
+        if self.prune_applies() {
+            self.outer_start = self.row_start.clone();
+            self.outer_j = self.j.clone();
+            self.outer_shift = self.shift.clone();
+            self.prune(p);
+        } else {
+            self.place_on_huge_pages(p);
+            self.sync_derived();
+        }
         perm
     }
+
+    /// Whether builds keep a candidate list and prune the list to the inner skin: an
+    /// inner skin below the skin, and laws whose pair state is zero for a pair apart
+    /// (no reach beyond contact, no slot 3, rolling, twisting or fractional state).
+    pub fn prune_applies(&self) -> bool {
+        self.inner_skin > 0.0
+            && self.inner_skin < self.skin
+            && self.reach == 0.0
+            && !self.with_scalar
+            && !self.with_couples
+            && !self.with_frac
+    }
+
+    /// Whether the list is a pruned one (drawn from [`NeighborList::outer_start`]'s
+    /// candidates, with [`NeighborList::prune_pos`] as its reference) for `n` particles.
+    pub fn pruned(&self, n: usize) -> bool {
+        self.outer_start.len() == n + 1 && self.prune_pos.len() == n
+    }
+
+    /// The positions the displacement test measures from: those of the last prune for
+    /// a pruned list, else those of the last build.
+    pub fn test_pos(&self, n: usize) -> &[V3] {
+        if self.pruned(n) {
+            &self.prune_pos
+        } else {
+            &self.ref_pos
+        }
+    }
+
+    /// Draw the list from the candidates of the last build: the pairs `(i, j)` whose gap
+    /// `|x_i - x_j| - R_i - R_j` is below the inner skin now, in the candidates' order
+    /// (so each row keeps its order, and each particle's slots theirs). Such a list holds
+    /// every pair that can touch until some particle has moved half the inner skin
+    /// since this prune (and, as the candidates, until half the skin since the build).
+    /// A pair kept keeps its history, touched flag and slot; a pair dropped is apart by
+    /// more than the inner skin, so its history is zero and its slot holds no force by
+    /// the next evaluation, and a pair added was not touching. Every contact's force is
+    /// the same as from the candidate list, and so is every sum of them (a pair apart
+    /// adds `+0` to a force and to a torque sum, which leaves them as they were), so a
+    /// pruned list gives the same bits as the full one.
+    pub fn prune(&mut self, p: &ParticleSet) {
+        let n = p.len();
+        assert!(self.outer_start.len() == n + 1);
+        let (pos, rad) = (&p.pos, &p.radius);
+        let (os, oj, osh) = (&self.outer_start, &self.outer_j, &self.outer_shift);
+        let (old_start, old_j) = (&self.row_start, &self.j);
+        let have_old = old_start.len() == n + 1;
+        let shifts = &self.shifts;
+        let s_in = self.inner_skin;
+        const PRUNE_BLOCK: usize = 2048;
+        // per block of rows: the kept pairs (partner, code, old index or u32::MAX) and the
+        // row lengths
+        type Kept = (Vec<u32>, Vec<u8>, Vec<u32>, Vec<u32>);
+        let blocks: Vec<Kept> = (0..n.div_ceil(PRUNE_BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                let (first, last) = (b * PRUNE_BLOCK, ((b + 1) * PRUNE_BLOCK).min(n));
+                let m = os[last] as usize - os[first] as usize;
+                let (mut kj, mut ksh, mut kold) = (
+                    Vec::with_capacity(m),
+                    Vec::with_capacity(m),
+                    Vec::with_capacity(m),
+                );
+                let mut lens = Vec::with_capacity(last - first);
+                for i in first..last {
+                    let xi = pos[i];
+                    let ri = rad[i];
+                    let before = kj.len();
+                    let (os0, os1) = (os[i] as usize, os[i + 1] as usize);
+                    let old = if have_old {
+                        &old_j[old_start[i] as usize..old_start[i + 1] as usize]
+                    } else {
+                        &old_j[..0]
+                    };
+                    let old_base = if have_old { old_start[i] } else { 0 };
+                    for k in os0..os1 {
+                        let j = oj[k];
+                        let sh = osh[k];
+                        let mut d = sub(xi, pos[j as usize]);
+                        if sh != Self::NO_SHIFT {
+                            d = sub(d, shifts[sh as usize]);
+                        }
+                        let rc = ri + rad[j as usize] + s_in;
+                        if norm2(d) < rc * rc {
+                            kj.push(j);
+                            ksh.push(sh);
+                            // a row holds each partner once
+                            kold.push(
+                                old.iter()
+                                    .position(|&o| o == j)
+                                    .map_or(u32::MAX, |q| old_base + q as u32),
+                            );
+                        }
+                    }
+                    lens.push((kj.len() - before) as u32);
+                }
+                (kj, ksh, kold, lens)
+            })
+            .collect();
+        let mut row_start = Vec::with_capacity(n + 1);
+        row_start.push(0u32);
+        let mut total = 0u32;
+        for b in &blocks {
+            for &l in &b.3 {
+                total += l;
+                row_start.push(total);
+            }
+        }
+        let total = total as usize;
+        let mut jv = Vec::with_capacity(total);
+        let mut shift = Vec::with_capacity(total);
+        let mut from = Vec::with_capacity(total);
+        for (kj, ksh, kold, _) in blocks {
+            jv.extend_from_slice(&kj);
+            shift.extend_from_slice(&ksh);
+            from.extend_from_slice(&kold);
+        }
+        let (rev_start, rev_pos, rev_pair) =
+            reverse_index(&row_start, &jv, self.local_adds, self.with_couples);
+        let slots = rev_start[n] as usize;
+        let mut hist = vec![[0.0; 3]; total];
+        let mut touched = vec![false; total];
+        let mut pairs = vec![PairData::default(); slots];
+        for (k, &q) in from.iter().enumerate() {
+            if q != u32::MAX {
+                let q = q as usize;
+                hist[k] = self.hist[q];
+                touched[k] = self.touched[q];
+                let (a, b) = (self.rev_pos[q], rev_pos[k]);
+                if a != LOCAL && b != LOCAL {
+                    pairs[b as usize] = self.pairs[a as usize];
+                }
+            }
+        }
+        let mut drift: f64 = 0.0;
+        if self.ref_pos.len() == n {
+            for (x, r) in pos.iter().zip(&self.ref_pos) {
+                drift = drift.max(norm2(sub(*x, *r)));
+            }
+        }
+        self.row_start = row_start;
+        self.j = jv;
+        self.shift = shift;
+        self.hist = hist;
+        self.touched = touched;
+        self.pairs = pairs;
+        self.rev_start = rev_start;
+        self.rev_pos = rev_pos;
+        self.rev_pair = rev_pair;
+        self.prune_pos = pos.clone();
+        self.prune_drift = drift.sqrt();
+        self.prunes += 1;
+        self.place_on_huge_pages(p);
+        self.sync_derived();
+    }
+}
+
+/// The reverse index of a list (rows `row_start`, partners `jv`): per particle the
+/// start of its slots as the j of a pair (`rev_start`, length N + 1), per pair its slot
+/// (`rev_pos`; [`LOCAL`] for a pair within a block of rows when `local_adds`), and,
+/// with `with_couples`, each slot's pair (`rev_pair`). A particle's slots are in list
+/// order.
+fn reverse_index(
+    row_start: &[u32],
+    jv: &[u32],
+    local_adds: bool,
+    with_couples: bool,
+) -> (Vec<u32>, Vec<u32>, Vec<u32>) {
+    let n = row_start.len() - 1;
+    let total = jv.len();
+    let slotless = |i: usize, j: usize| local_adds && is_local(i, j);
+    let mut rev_count = vec![0u32; n + 1];
+    for i in 0..n {
+        for &j in &jv[row_start[i] as usize..row_start[i + 1] as usize] {
+            if !slotless(i, j as usize) {
+                rev_count[j as usize + 1] += 1;
+            }
+        }
+    }
+    for i in 0..n {
+        rev_count[i + 1] += rev_count[i];
+    }
+    let rev_start = rev_count.clone();
+    let slots = rev_start[n] as usize;
+    let mut rev_pos = vec![LOCAL; total];
+    let mut rev_pair = vec![0u32; if with_couples { slots } else { 0 }];
+    let mut fill = rev_count;
+    for i in 0..n {
+        for k in row_start[i]..row_start[i + 1] {
+            let j = jv[k as usize] as usize;
+            if slotless(i, j) {
+                continue;
+            }
+            rev_pos[k as usize] = fill[j];
+            if with_couples {
+                rev_pair[fill[j] as usize] = k;
+            }
+            fill[j] += 1;
+        }
+    }
+    (rev_start, rev_pos, rev_pair)
 }
 
 #[cfg(test)]

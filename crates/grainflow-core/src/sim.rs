@@ -13,6 +13,10 @@ use serde::{Deserialize, Serialize};
 
 /// Automatic time step: this fraction of the shortest contact time.
 pub const DT_AUTO_FRACTION: f64 = 1.0 / 50.0;
+
+/// The inner skin of a pruned neighbour list as a fraction of the skin
+/// (`Engine::prune_lists`, `NeighborList::prune`).
+pub const INNER_SKIN: f64 = 0.1;
 /// A given time step above this fraction of the shortest contact time is refused.
 pub const DT_MAX_FRACTION: f64 = 1.0 / 10.0;
 /// Automatic time step: at most this fraction of the shortest half period of the
@@ -155,6 +159,11 @@ pub struct Engine {
     /// comparisons. Not part of the state (the same bits either way).
     #[serde(skip, default = "yes")]
     pub front_prefetch: bool,
+    /// Prune the neighbour list between builds to the pairs within an inner skin
+    /// ([`INNER_SKIN`] times the skin) of each other (`NeighborList::prune`); off for
+    /// comparisons. The same bits either way. Read at each list build.
+    #[serde(skip, default = "yes")]
+    pub prune_lists: bool,
     /// Run the gather's chunks whose walls are all out of reach and which have no
     /// rolling or twisting couples in a loop without the wall and couple code
     /// (`gather_plain`: the same operations, in the same order); off for comparisons.
@@ -338,6 +347,7 @@ impl Engine {
             stream_sums: None,
             lanes4_only: false,
             front_prefetch: true,
+            prune_lists: true,
             plain_gather: true,
             config,
         };
@@ -855,9 +865,26 @@ impl Engine {
         worst
     }
 
+    /// The largest squared displacement of a particle since the last list build, as the
+    /// gather measures it when the list is not pruned.
+    fn disp2_since_build(&self) -> f64 {
+        let p = &self.particles;
+        p.pos
+            .par_iter()
+            .zip(self.nlist.ref_pos.par_iter())
+            .map(|(x, r)| norm2(sub(*x, *r)))
+            .reduce(|| 0.0, f64::max)
+    }
+
     /// Sort the particles and rebuild the list (carrying every history over); must run
     /// inside the engine's thread pool.
     fn rebuild_lists(&mut self) {
+        // the switch takes effect at a build, which starts a list of either kind
+        self.nlist.inner_skin = if self.prune_lists {
+            INNER_SKIN * self.nlist.skin
+        } else {
+            0.0
+        };
         let perm = self
             .nlist
             .rebuild(&self.domain, &mut self.particles, self.dimension);
@@ -925,7 +952,7 @@ impl Engine {
             d
         } else {
             let p = &mut self.particles;
-            let refp = &self.nlist.ref_pos;
+            let refp = self.nlist.test_pos(p.len());
             let have_ref = refp.len() == p.pos.len();
             p.pos
                 .par_chunks_mut(CHUNK)
@@ -967,10 +994,27 @@ impl Engine {
             w.set_time(t);
         }
         let h = 0.5 * self.nlist.skin;
-        let rebuild = self.nlist.ref_pos.len() != self.particles.len() || disp2 > h * h;
+        let n = self.particles.len();
+        let pruned = self.nlist.pruned(n);
+        let rebuild = self.nlist.ref_pos.len() != n
+            || if pruned {
+                // `disp2` is since the last prune: with the drift from the build to the
+                // prune it bounds the displacement since the build, which is measured
+                // (as the gather would) only where the bound reaches half the skin
+                let bound = (disp2.sqrt() + self.nlist.prune_drift) * (1.0 + 1e-9);
+                bound > h && self.disp2_since_build() > h * h
+            } else {
+                disp2 > h * h
+            };
+        let hi = 0.5 * self.nlist.inner_skin;
+        let prune = !rebuild && pruned && hi > 0.0 && disp2 > hi * hi;
         lap(1, &mut self.timers);
         if rebuild {
             self.rebuild_lists();
+            lap(2, &mut self.timers);
+        } else if prune {
+            let p = &self.particles;
+            self.nlist.prune(p);
             lap(2, &mut self.timers);
         }
         self.compute_pair_forces(true);
@@ -1367,7 +1411,7 @@ impl Engine {
         let lanes = self.gather_lanes_on();
         let nl = &self.nlist;
         let p = &mut self.particles;
-        let refp = &nl.ref_pos;
+        let refp = nl.test_pos(p.pos.len());
         let have_ref = refp.len() == p.pos.len();
         let ctx = GatherCtx {
             dt,

@@ -167,6 +167,24 @@ impl Engine {
         self.inner.front_prefetch = on;
     }
 
+    /// Whether list builds keep their candidates and the list is pruned between builds
+    /// to the pairs within a tenth of the skin of each other (default true; read at each
+    /// build; the same bits either way).
+    #[getter]
+    fn prune_lists(&self) -> bool {
+        self.inner.prune_lists
+    }
+    #[setter]
+    fn set_prune_lists(&mut self, on: bool) {
+        self.inner.prune_lists = on;
+    }
+
+    /// Prunes of the neighbour list so far (see `prune_lists`).
+    #[getter]
+    fn prunes(&self) -> u64 {
+        self.inner.nlist.prunes
+    }
+
     /// Whether the gather runs the chunks with every wall out of reach and no couples
     /// in its plain loop (default true; the same bits either way).
     #[getter]
