@@ -868,60 +868,94 @@ impl NeighborList {
         let shifts = &self.shifts;
         let s_in = self.inner_skin;
         const PRUNE_BLOCK: usize = 2048;
-        // per block of rows: the kept pairs (partner, code, old index or u32::MAX) and the
-        // row lengths
-        type Kept = (Vec<u32>, Vec<u8>, Vec<u32>, Vec<u32>);
-        let blocks: Vec<Kept> = (0..n.div_ceil(PRUNE_BLOCK))
-            .into_par_iter()
-            .map(|b| {
-                let (first, last) = (b * PRUNE_BLOCK, ((b + 1) * PRUNE_BLOCK).min(n));
-                let m = os[last] as usize - os[first] as usize;
-                let (mut kj, mut ksh, mut kold) = (
-                    Vec::with_capacity(m),
-                    Vec::with_capacity(m),
-                    Vec::with_capacity(m),
-                );
-                let mut lens = Vec::with_capacity(last - first);
-                for i in first..last {
-                    let xi = pos[i];
-                    let ri = rad[i];
-                    let before = kj.len();
-                    let (os0, os1) = (os[i] as usize, os[i + 1] as usize);
-                    let old = if have_old {
-                        &old_j[old_start[i] as usize..old_start[i + 1] as usize]
-                    } else {
-                        &old_j[..0]
+        let (old_hist, old_touched) = (&self.hist, &self.touched);
+        // per block of rows: the kept pairs (partner, code, history, touched flag, and
+        // the old index of a pair touched at the last evaluation, whose slot holds its
+        // force) and the row lengths
+        struct Kept {
+            j: Vec<u32>,
+            sh: Vec<u8>,
+            hist: Vec<V3>,
+            touched: Vec<bool>,
+            /// (index in the block, old index) of the kept pairs that were touching
+            held: Vec<(u32, u32)>,
+            lens: Vec<u32>,
+        }
+        let blocks: Vec<Kept> =
+            (0..n.div_ceil(PRUNE_BLOCK))
+                .into_par_iter()
+                .map(|b| {
+                    let (first, last) = (b * PRUNE_BLOCK, ((b + 1) * PRUNE_BLOCK).min(n));
+                    let m = os[last] as usize - os[first] as usize;
+                    let mut kept = Kept {
+                        j: Vec::with_capacity(m),
+                        sh: Vec::with_capacity(m),
+                        hist: Vec::with_capacity(m),
+                        touched: Vec::with_capacity(m),
+                        held: Vec::new(),
+                        lens: Vec::with_capacity(last - first),
                     };
-                    let old_base = if have_old { old_start[i] } else { 0 };
-                    for k in os0..os1 {
-                        let j = oj[k];
-                        let sh = osh[k];
-                        let mut d = sub(xi, pos[j as usize]);
-                        if sh != Self::NO_SHIFT {
-                            d = sub(d, shifts[sh as usize]);
+                    for i in first..last {
+                        let xi = pos[i];
+                        let ri = rad[i];
+                        let before = kept.j.len();
+                        // the old row is a subsequence of the candidates' row, in its order:
+                        // one cursor finds each candidate's old index
+                        let (mut q, qe) = if have_old {
+                            (old_start[i] as usize, old_start[i + 1] as usize)
+                        } else {
+                            (0, 0)
+                        };
+                        for k in os[i] as usize..os[i + 1] as usize {
+                            let j = oj[k];
+                            let sh = osh[k];
+                            // the partners' positions are scattered over the rows ahead:
+                            // ask for the one 32 candidates on (a hint, no effect on results)
+                            #[cfg(target_arch = "x86_64")]
+                            if let Some(&f) = oj.get(k + 32) {
+                                // SAFETY: a prefetch reads nothing; `f < n` (list invariant)
+                                unsafe {
+                                    std::arch::x86_64::_mm_prefetch::<
+                                        { std::arch::x86_64::_MM_HINT_T0 },
+                                    >(
+                                        pos.as_ptr().add(f as usize) as *const i8
+                                    )
+                                };
+                            }
+                            let old = if q < qe && old_j[q] == j {
+                                q += 1;
+                                Some(q - 1)
+                            } else {
+                                None
+                            };
+                            let mut d = sub(xi, pos[j as usize]);
+                            if sh != Self::NO_SHIFT {
+                                d = sub(d, shifts[sh as usize]);
+                            }
+                            let rc = ri + rad[j as usize] + s_in;
+                            if norm2(d) < rc * rc {
+                                let (h, t) = old
+                                    .map_or(([0.0; 3], false), |q| (old_hist[q], old_touched[q]));
+                                if t {
+                                    kept.held
+                                        .push((kept.j.len() as u32, old.unwrap_or(0) as u32));
+                                }
+                                kept.j.push(j);
+                                kept.sh.push(sh);
+                                kept.hist.push(h);
+                                kept.touched.push(t);
+                            }
                         }
-                        let rc = ri + rad[j as usize] + s_in;
-                        if norm2(d) < rc * rc {
-                            kj.push(j);
-                            ksh.push(sh);
-                            // a row holds each partner once
-                            kold.push(
-                                old.iter()
-                                    .position(|&o| o == j)
-                                    .map_or(u32::MAX, |q| old_base + q as u32),
-                            );
-                        }
+                        kept.lens.push((kept.j.len() - before) as u32);
                     }
-                    lens.push((kj.len() - before) as u32);
-                }
-                (kj, ksh, kold, lens)
-            })
-            .collect();
+                    kept
+                })
+                .collect();
         let mut row_start = Vec::with_capacity(n + 1);
         row_start.push(0u32);
         let mut total = 0u32;
         for b in &blocks {
-            for &l in &b.3 {
+            for &l in &b.lens {
                 total += l;
                 row_start.push(total);
             }
@@ -929,27 +963,27 @@ impl NeighborList {
         let total = total as usize;
         let mut jv = Vec::with_capacity(total);
         let mut shift = Vec::with_capacity(total);
-        let mut from = Vec::with_capacity(total);
-        for (kj, ksh, kold, _) in blocks {
-            jv.extend_from_slice(&kj);
-            shift.extend_from_slice(&ksh);
-            from.extend_from_slice(&kold);
+        let mut hist = Vec::with_capacity(total);
+        let mut touched = Vec::with_capacity(total);
+        let mut held = Vec::new();
+        for kept in blocks {
+            let base = jv.len() as u32;
+            held.extend(kept.held.iter().map(|&(k, q)| (base + k, q)));
+            jv.extend_from_slice(&kept.j);
+            shift.extend_from_slice(&kept.sh);
+            hist.extend_from_slice(&kept.hist);
+            touched.extend_from_slice(&kept.touched);
         }
         let (rev_start, rev_pos, rev_pair) =
             reverse_index(&row_start, &jv, self.local_adds, self.with_couples);
         let slots = rev_start[n] as usize;
-        let mut hist = vec![[0.0; 3]; total];
-        let mut touched = vec![false; total];
+        // the slots of the pairs touching at the last evaluation hold its forces (read by
+        // observers before the next step); every other slot is zero
         let mut pairs = vec![PairData::default(); slots];
-        for (k, &q) in from.iter().enumerate() {
-            if q != u32::MAX {
-                let q = q as usize;
-                hist[k] = self.hist[q];
-                touched[k] = self.touched[q];
-                let (a, b) = (self.rev_pos[q], rev_pos[k]);
-                if a != LOCAL && b != LOCAL {
-                    pairs[b as usize] = self.pairs[a as usize];
-                }
+        for &(k, q) in &held {
+            let (a, b) = (self.rev_pos[q as usize], rev_pos[k as usize]);
+            if a != LOCAL && b != LOCAL {
+                pairs[b as usize] = self.pairs[a as usize];
             }
         }
         let mut drift: f64 = 0.0;
@@ -970,7 +1004,9 @@ impl NeighborList {
         self.prune_pos = pos.clone();
         self.prune_drift = drift.sqrt();
         self.prunes += 1;
-        self.place_on_huge_pages(p);
+        // (no `place_on_huge_pages`: its collapse of the particles' pages costs more
+        // than the prune itself, and the arrays made here take the blocks of the last
+        // prune's, already on huge pages where the allocator is `mem::HugeAlloc`)
         self.sync_derived();
     }
 }

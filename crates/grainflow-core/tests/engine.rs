@@ -905,3 +905,127 @@ fn norm(a: [f64; 3]) -> f64 {
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
+
+/// Hertz + Mindlin as in the bench (the law of the lane passes).
+fn hertz_mindlin(c: &mut EngineConfig) {
+    c.contact.stiffness = Some(7.3e7);
+    c.contact.restitution = None;
+    c.contact.damping = Some(2.0e5);
+    c.contact.tangential = TangentialKind::Mindlin;
+    c.contact.tangential_stiffness = Some(2.1e7);
+    c.contact.tangential_damping = Some(1.0e5);
+}
+
+/// The pruned neighbour list (`Engine::prune_lists`, `NeighborList::prune`: the pairs
+/// within a tenth of the skin, drawn from the build's candidates whenever a particle
+/// has moved half that inner skin) gives the bits of the full list: a gas of 600
+/// polydisperse spheres in a periodic box (many prunes and builds; every touching pair
+/// is in the list, by brute force) and a settling stack on a floor under gravity, in
+/// the full and the compact layout, on 1 and 2 threads, and across a checkpoint. A law
+/// with a reach beyond contact (capillary bridges) keeps the full list.
+#[test]
+fn pruned_lists_give_the_same_bits() {
+    let l = 0.02;
+    let gas = |prune: bool, threads: usize| {
+        let mut c = config(NormalKind::Hertz, [true; 3], [l; 3]);
+        hertz_mindlin(&mut c);
+        c.threads = threads;
+        let mut e = Engine::new(c).unwrap();
+        e.prune_lists = prune;
+        e.add_particles(random_particles(600, l, 4e-4, 7)).unwrap();
+        e
+    };
+    let same = |a: &Engine, b: &Engine| {
+        assert_eq!(a.particles.pos, b.particles.pos);
+        assert_eq!(a.particles.vel, b.particles.vel);
+        assert_eq!(a.particles.omega, b.particles.omega);
+        assert_eq!(a.particles.force, b.particles.force);
+        assert_eq!(a.particles.torque, b.particles.torque);
+        assert_eq!(a.observables(), b.observables());
+    };
+    let mut off = gas(false, 1);
+    let mut on = gas(true, 1);
+    let mut on2 = gas(true, 2);
+    for _ in 0..15 {
+        for e in [&mut off, &mut on, &mut on2] {
+            e.run_steps(100).unwrap();
+        }
+        same(&on, &off);
+        same(&on2, &off);
+        let p = &on.particles;
+        let mut brute = 0;
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let d = on.domain.delta(p.pos[i], p.pos[j]);
+                if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() < p.radius[i] + p.radius[j] {
+                    brute += 1;
+                }
+            }
+        }
+        assert_eq!(on.observables().contact_count, brute);
+    }
+    assert!(
+        rows_within_candidates(&on) && on.nlist.prunes > 10,
+        "prunes {}",
+        on.nlist.prunes
+    );
+    assert!(on.nlist.builds > 3 && off.nlist.prunes == 0 && off.nlist.outer_j.is_empty());
+    assert!(on.nlist.j.len() < on.nlist.outer_j.len());
+    assert_eq!(on.nlist.builds, off.nlist.builds);
+
+    let (m, a) = (12usize, 1.0e-3);
+    let stack = |prune: bool, local: bool, threads: usize, bridges: bool| {
+        let ls = m as f64 * a;
+        let mut c = config(NormalKind::Hertz, [true, true, false], [ls, ls, 2.0 * ls]);
+        hertz_mindlin(&mut c);
+        c.gravity = [0.0, 0.0, -9.81];
+        if bridges {
+            c.contact.surface_tension = Some(0.072);
+            c.contact.contact_angle = Some(0.0);
+            c.contact.bridge_volume = Some(1e-12);
+        }
+        c.walls = vec![floor()];
+        c.threads = threads;
+        c.compact_pairs = Some(local);
+        let mut e = Engine::new(c).unwrap();
+        e.prune_lists = prune;
+        e.add_particles(shaken_stack(m, a)).unwrap();
+        e
+    };
+    for local in [false, true] {
+        let mut off = stack(false, local, 1, false);
+        off.run_steps(1200).unwrap();
+        for threads in [1, 2] {
+            let mut on = stack(true, local, threads, false);
+            on.run_steps(1200).unwrap();
+            assert!(on.nlist.prunes > 2, "prunes {}", on.nlist.prunes);
+            assert_eq!(on.nlist.local_adds, local);
+            same(&on, &off);
+        }
+        // across a checkpoint of a pruned run
+        let mut b = stack(true, local, 1, false);
+        b.run_steps(500).unwrap();
+        let bytes = b.to_checkpoint().unwrap();
+        let mut c = Engine::from_checkpoint(&bytes, 2).unwrap();
+        let before = c.nlist.prunes;
+        c.run_steps(700).unwrap();
+        assert!(c.nlist.prunes > before);
+        same(&c, &off);
+    }
+    let mut br = stack(true, false, 1, true);
+    br.run_steps(300).unwrap();
+    assert!(br.nlist.reach > 0.0 && br.nlist.prunes == 0 && br.nlist.outer_j.is_empty());
+}
+
+/// Whether every pair the list holds is a candidate of the build (the pruned list is a
+/// part of the candidate list, row by row and in its order).
+fn rows_within_candidates(e: &Engine) -> bool {
+    let nl = &e.nlist;
+    (0..e.particles.len()).all(|i| {
+        let cand = &nl.outer_j[nl.outer_start[i] as usize..nl.outer_start[i + 1] as usize];
+        let mut it = cand.iter();
+        nl.j[nl.row_start[i] as usize..nl.row_start[i + 1] as usize]
+            .iter()
+            .all(|j| it.any(|c| c == j))
+    })
+}
