@@ -520,6 +520,9 @@ impl NeighborList {
         advise_huge(&self.roll_hist);
         advise_huge(&self.couples);
         advise_huge(&self.ref_pos);
+        advise_huge(&self.outer_j);
+        advise_huge(&self.outer_shift);
+        advise_huge(&self.prune_pos);
         advise_huge(&p.pos);
         advise_huge(&p.vel);
         advise_huge(&p.omega);
