@@ -855,7 +855,9 @@ impl NeighborList {
     /// (so each row keeps its order, and each particle's slots theirs). Such a list holds
     /// every pair that can touch until some particle has moved half the inner skin
     /// since this prune (and, as the candidates, until half the skin since the build).
-    /// A pair kept keeps its history, touched flag and slot; a pair dropped is apart by
+    /// A pair kept keeps its history and touched flag (its slot starts at zero: the pass
+    /// of the step that follows writes it, or zeroes it where the pair has just
+    /// separated, before anything reads it); a pair dropped is apart by
     /// more than the inner skin, so its history is zero and its slot holds no force by
     /// the next evaluation, and a pair added was not touching. Every contact's force is
     /// the same as from the candidate list, and so is every sum of them (a pair apart
@@ -872,16 +874,13 @@ impl NeighborList {
         let s_in = self.inner_skin;
         const PRUNE_BLOCK: usize = 2048;
         let (old_hist, old_touched) = (&self.hist, &self.touched);
-        // per block of rows: the kept pairs (partner, code, history, touched flag, and
-        // the old index of a pair touched at the last evaluation, whose slot holds its
-        // force) and the row lengths
+        // per block of rows: the kept pairs (partner, code, history, touched flag) and
+        // the row lengths
         struct Kept {
             j: Vec<u32>,
             sh: Vec<u8>,
             hist: Vec<V3>,
             touched: Vec<bool>,
-            /// (index in the block, old index) of the kept pairs that were touching
-            held: Vec<(u32, u32)>,
             lens: Vec<u32>,
         }
         let blocks: Vec<Kept> =
@@ -895,7 +894,6 @@ impl NeighborList {
                         sh: Vec::with_capacity(m),
                         hist: Vec::with_capacity(m),
                         touched: Vec::with_capacity(m),
-                        held: Vec::new(),
                         lens: Vec::with_capacity(last - first),
                     };
                     for i in first..last {
@@ -939,10 +937,6 @@ impl NeighborList {
                             if norm2(d) < rc * rc {
                                 let (h, t) = old
                                     .map_or(([0.0; 3], false), |q| (old_hist[q], old_touched[q]));
-                                if t {
-                                    kept.held
-                                        .push((kept.j.len() as u32, old.unwrap_or(0) as u32));
-                                }
                                 kept.j.push(j);
                                 kept.sh.push(sh);
                                 kept.hist.push(h);
@@ -968,10 +962,7 @@ impl NeighborList {
         let mut shift = Vec::with_capacity(total);
         let mut hist = Vec::with_capacity(total);
         let mut touched = Vec::with_capacity(total);
-        let mut held = Vec::new();
         for kept in blocks {
-            let base = jv.len() as u32;
-            held.extend(kept.held.iter().map(|&(k, q)| (base + k, q)));
             jv.extend_from_slice(&kept.j);
             shift.extend_from_slice(&kept.sh);
             hist.extend_from_slice(&kept.hist);
@@ -980,15 +971,10 @@ impl NeighborList {
         let (rev_start, rev_pos, rev_pair) =
             reverse_index(&row_start, &jv, self.local_adds, self.with_couples);
         let slots = rev_start[n] as usize;
-        // the slots of the pairs touching at the last evaluation hold its forces (read by
-        // observers before the next step); every other slot is zero
-        let mut pairs = vec![PairData::default(); slots];
-        for &(k, q) in &held {
-            let (a, b) = (self.rev_pos[q as usize], rev_pos[k as usize]);
-            if a != LOCAL && b != LOCAL {
-                pairs[b as usize] = self.pairs[a as usize];
-            }
-        }
+        // every slot starts at zero: the pair pass of the step the prune opens writes
+        // each touching pair's slot and zeroes the slot of each pair that has just
+        // separated (its touched flag is kept), so no slot needs carrying
+        let pairs = vec![PairData::default(); slots];
         let mut drift: f64 = 0.0;
         if self.ref_pos.len() == n {
             for (x, r) in pos.iter().zip(&self.ref_pos) {
