@@ -25,6 +25,17 @@ pub struct PairData {
 /// task of a pass; see [`PAIR_BLOCK`] for the compact layout).
 pub const CHUNK: usize = 512;
 
+/// A build prunes its list only if the pruned list keeps at most this share of the
+/// candidates: on beds whose listed pairs nearly all touch (the dense scaling stacks),
+/// pruning saves nothing and costs its sweeps.
+pub const PRUNE_KEEP_MAX: f64 = 0.85;
+
+/// Prunes stop until the next build where the steps between two prunes times the
+/// candidates a prune drops per particle fall below this: a prune costs about 140 ns
+/// per particle (AMD EPYC Zen 3, 80k bench bed), each dropped pair saves the pair pass
+/// about 10 ns per step, so prunes pay from about 14; twice that leaves a margin.
+pub const PRUNE_PAYBACK: f64 = 28.0;
+
 /// [`NeighborList::rev_pos`] of a pair within one block of rows ([`is_local`]): it has
 /// no slot in [`NeighborList::pairs`].
 pub const LOCAL: u32 = u32::MAX;
@@ -208,6 +219,14 @@ pub struct NeighborList {
     /// Number of prunes so far.
     #[serde(default)]
     pub prunes: u64,
+    /// The step of the last build or prune (set by the engine): with the pairs a prune
+    /// drops, how often prunes come tells whether they pay ([`PRUNE_PAYBACK`]).
+    #[serde(default)]
+    pub prune_step: u64,
+    /// A build prunes its list only if that keeps at most this share of the candidates
+    /// (set by the engine before each build; see [`PRUNE_KEEP_MAX`]).
+    #[serde(default)]
+    pub prune_keep_max: f64,
 }
 
 /// Cell grid geometry for one build.
@@ -810,12 +829,19 @@ impl NeighborList {
         self.outer_j = Vec::new();
         self.outer_shift = Vec::new();
         self.prune_pos = Vec::new();
+        let mut pruned = false;
         if self.prune_applies() {
             self.outer_start = self.row_start.clone();
             self.outer_j = self.j.clone();
             self.outer_shift = self.shift.clone();
-            self.prune(p);
-        } else {
+            pruned = self.prune_with(p, self.inner_skin, self.prune_keep_max);
+            if !pruned {
+                self.outer_start = Vec::new();
+                self.outer_j = Vec::new();
+                self.outer_shift = Vec::new();
+            }
+        }
+        if !pruned {
             self.place_on_huge_pages(p);
             self.sync_derived();
         }
@@ -864,6 +890,23 @@ impl NeighborList {
     /// adds `+0` to a force and to a torque sum, which leaves them as they were), so a
     /// pruned list gives the same bits as the full one.
     pub fn prune(&mut self, p: &ParticleSet) {
+        self.prune_with(p, self.inner_skin, 1.0);
+    }
+
+    /// Give the list all of the build's candidates again and stop pruning until the next
+    /// build (the same bits: as [`NeighborList::prune`], with an unbounded inner skin).
+    pub fn unprune(&mut self, p: &ParticleSet) {
+        self.prune_with(p, f64::INFINITY, 1.0);
+        self.prunes -= 1;
+        self.outer_start = Vec::new();
+        self.outer_j = Vec::new();
+        self.outer_shift = Vec::new();
+        self.prune_pos = Vec::new();
+    }
+
+    /// [`NeighborList::prune`] with inner skin `s_in`, unless it would keep more than
+    /// `keep_max` of the candidates: then the list is left as it is and false returned.
+    fn prune_with(&mut self, p: &ParticleSet, s_in: f64, keep_max: f64) -> bool {
         let n = p.len();
         assert!(self.outer_start.len() == n + 1);
         let (pos, rad) = (&p.pos, &p.radius);
@@ -871,7 +914,6 @@ impl NeighborList {
         let (old_start, old_j) = (&self.row_start, &self.j);
         let have_old = old_start.len() == n + 1;
         let shifts = &self.shifts;
-        let s_in = self.inner_skin;
         const PRUNE_BLOCK: usize = 2048;
         let (old_hist, old_touched) = (&self.hist, &self.touched);
         // per block of rows: the kept pairs (partner, code, history, touched flag) and
@@ -948,6 +990,10 @@ impl NeighborList {
                     kept
                 })
                 .collect();
+        let kept: usize = blocks.iter().map(|b| b.j.len()).sum();
+        if kept as f64 > keep_max * self.outer_j.len() as f64 {
+            return false;
+        }
         let mut row_start = Vec::with_capacity(n + 1);
         row_start.push(0u32);
         let mut total = 0u32;
@@ -997,6 +1043,7 @@ impl NeighborList {
         // than the prune itself, and the arrays made here take the blocks of the last
         // prune's, already on huge pages where the allocator is `mem::HugeAlloc`)
         self.sync_derived();
+        true
     }
 }
 

@@ -164,6 +164,15 @@ pub struct Engine {
     /// comparisons. The same bits either way. Read at each list build.
     #[serde(skip, default = "yes")]
     pub prune_lists: bool,
+    /// A build prunes its list only if that keeps at most this share of its candidates
+    /// (default [`crate::neighbor::PRUNE_KEEP_MAX`]; 1: always). Speed only, never bits.
+    #[serde(skip, default = "prune_keep_max")]
+    pub prune_keep_max: f64,
+    /// Prunes stop until the next build when the steps since the last prune times the
+    /// pairs per particle it dropped fall below this (default
+    /// [`crate::neighbor::PRUNE_PAYBACK`]; 0: never). Speed only, never bits.
+    #[serde(skip, default = "prune_payback")]
+    pub prune_payback: f64,
     /// Run the gather's chunks whose walls are all out of reach and which have no
     /// rolling or twisting couples in a loop without the wall and couple code
     /// (`gather_plain`: the same operations, in the same order); off for comparisons.
@@ -187,6 +196,16 @@ mod config_as_json {
         let t = String::deserialize(d)?;
         serde_json::from_str(&t).map_err(serde::de::Error::custom)
     }
+}
+
+/// The default of [`Engine::prune_keep_max`] when a checkpoint is read back.
+fn prune_keep_max() -> f64 {
+    crate::neighbor::PRUNE_KEEP_MAX
+}
+
+/// The default of [`Engine::prune_payback`] when a checkpoint is read back.
+fn prune_payback() -> f64 {
+    crate::neighbor::PRUNE_PAYBACK
 }
 
 /// `true`, the default of [`Engine::lanes`] when a checkpoint is read back.
@@ -348,6 +367,8 @@ impl Engine {
             lanes4_only: false,
             front_prefetch: true,
             prune_lists: true,
+            prune_keep_max: crate::neighbor::PRUNE_KEEP_MAX,
+            prune_payback: crate::neighbor::PRUNE_PAYBACK,
             plain_gather: true,
             config,
         };
@@ -889,9 +910,11 @@ impl Engine {
         } else {
             0.0
         };
+        self.nlist.prune_keep_max = self.prune_keep_max;
         let perm = self
             .nlist
             .rebuild(&self.domain, &mut self.particles, self.dimension);
+        self.nlist.prune_step = self.step;
         self.wall_contacts.permute(&perm);
     }
 
@@ -1018,7 +1041,16 @@ impl Engine {
             lap(2, &mut self.timers);
         } else if prune {
             let p = &self.particles;
-            self.nlist.prune(p);
+            let nl = &mut self.nlist;
+            // the pairs the last prune dropped per particle, and the steps since it
+            let dropped = (nl.outer_j.len() - nl.j.len()) as f64 / n.max(1) as f64;
+            let steps = self.step.saturating_sub(nl.prune_step) as f64;
+            if steps * dropped < self.prune_payback {
+                nl.unprune(p);
+            } else {
+                nl.prune(p);
+            }
+            nl.prune_step = self.step;
             lap(2, &mut self.timers);
         }
         self.compute_pair_forces(true);

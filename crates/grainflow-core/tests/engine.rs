@@ -932,6 +932,9 @@ fn pruned_lists_give_the_same_bits() {
         c.threads = threads;
         let mut e = Engine::new(c).unwrap();
         e.prune_lists = prune;
+        // prune at every chance, whether or not it pays
+        e.prune_keep_max = 1.0;
+        e.prune_payback = 0.0;
         e.add_particles(random_particles(600, l, 4e-4, 7)).unwrap();
         e
     };
@@ -989,6 +992,8 @@ fn pruned_lists_give_the_same_bits() {
         c.compact_pairs = Some(local);
         let mut e = Engine::new(c).unwrap();
         e.prune_lists = prune;
+        e.prune_keep_max = 1.0;
+        e.prune_payback = 0.0;
         e.add_particles(shaken_stack(m, a)).unwrap();
         e
     };
@@ -1007,6 +1012,9 @@ fn pruned_lists_give_the_same_bits() {
         b.run_steps(500).unwrap();
         let bytes = b.to_checkpoint().unwrap();
         let mut c = Engine::from_checkpoint(&bytes, 2).unwrap();
+        // (the policy is a setting, not state: set again after the restore)
+        c.prune_keep_max = 1.0;
+        c.prune_payback = 0.0;
         let before = c.nlist.prunes;
         c.run_steps(700).unwrap();
         assert!(c.nlist.prunes > before);
@@ -1015,6 +1023,26 @@ fn pruned_lists_give_the_same_bits() {
     let mut br = stack(true, false, 1, true);
     br.run_steps(300).unwrap();
     assert!(br.nlist.reach > 0.0 && br.nlist.prunes == 0 && br.nlist.outer_j.is_empty());
+
+    // left to itself, the engine prunes only while it pays (the same bits either way):
+    // not the stack, whose listed pairs nearly all touch, and the gas only until its
+    // prunes come too often for the pairs they drop
+    let mut st = stack(true, false, 1, false);
+    st.prune_keep_max = grainflow_core::neighbor::PRUNE_KEEP_MAX;
+    st.prune_payback = grainflow_core::neighbor::PRUNE_PAYBACK;
+    st.run_steps(1200).unwrap();
+    assert!(st.nlist.prunes == 0 && st.nlist.outer_j.is_empty());
+    let mut off = stack(false, false, 1, false);
+    off.run_steps(1200).unwrap();
+    same(&st, &off);
+    let mut g = gas(true, 1);
+    g.prune_keep_max = grainflow_core::neighbor::PRUNE_KEEP_MAX;
+    g.prune_payback = 1e9;
+    let mut goff = gas(false, 1);
+    g.run_steps(1500).unwrap();
+    goff.run_steps(1500).unwrap();
+    assert!(g.nlist.builds > 3 && g.nlist.prunes <= g.nlist.builds);
+    same(&g, &goff);
 }
 
 /// Whether every pair the list holds is a candidate of the build (the pruned list is a
