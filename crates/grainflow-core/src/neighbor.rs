@@ -830,7 +830,7 @@ impl NeighborList {
         self.outer_shift = Vec::new();
         self.prune_pos = Vec::new();
         let mut pruned = false;
-        if self.prune_applies() {
+        if self.prune_applies() && self.prune_keeps(p, 16) <= self.prune_keep_max {
             self.outer_start = self.row_start.clone();
             self.outer_j = self.j.clone();
             self.outer_shift = self.shift.clone();
@@ -846,6 +846,34 @@ impl NeighborList {
             self.sync_derived();
         }
         perm
+    }
+
+    /// The share of the list's pairs that a prune would keep, from every `every`-th row
+    /// (an estimate for the build's choice whether to prune, at a fraction of a prune's
+    /// cost; 1 without pairs).
+    fn prune_keeps(&self, p: &ParticleSet, every: usize) -> f64 {
+        let n = p.len();
+        let s_in = self.inner_skin;
+        let (mut all, mut kept) = (0usize, 0usize);
+        for i in (0..n).step_by(every.max(1)) {
+            let (xi, ri) = (p.pos[i], p.radius[i]);
+            for k in self.row_start[i] as usize..self.row_start[i + 1] as usize {
+                let j = self.j[k] as usize;
+                let sh = self.shift[k];
+                let mut d = sub(xi, p.pos[j]);
+                if sh != Self::NO_SHIFT {
+                    d = sub(d, self.shifts[sh as usize]);
+                }
+                let rc = ri + p.radius[j] + s_in;
+                all += 1;
+                kept += (norm2(d) < rc * rc) as usize;
+            }
+        }
+        if all == 0 {
+            1.0
+        } else {
+            kept as f64 / all as f64
+        }
     }
 
     /// Whether builds keep a candidate list and prune the list to the inner skin: an
