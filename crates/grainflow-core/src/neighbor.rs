@@ -859,14 +859,9 @@ impl NeighborList {
             let (xi, ri) = (p.pos[i], p.radius[i]);
             for k in self.row_start[i] as usize..self.row_start[i + 1] as usize {
                 let j = self.j[k] as usize;
-                let sh = self.shift[k];
-                let mut d = sub(xi, p.pos[j]);
-                if sh != Self::NO_SHIFT {
-                    d = sub(d, self.shifts[sh as usize]);
-                }
                 let rc = ri + p.radius[j] + s_in;
                 all += 1;
-                kept += (norm2(d) < rc * rc) as usize;
+                kept += gap_below(xi, p.pos[j], &self.shifts, self.shift[k], rc) as usize;
             }
         }
         if all == 0 {
@@ -999,12 +994,8 @@ impl NeighborList {
                             } else {
                                 None
                             };
-                            let mut d = sub(xi, pos[j as usize]);
-                            if sh != Self::NO_SHIFT {
-                                d = sub(d, shifts[sh as usize]);
-                            }
                             let rc = ri + rad[j as usize] + s_in;
-                            if norm2(d) < rc * rc {
+                            if gap_below(xi, pos[j as usize], shifts, sh, rc) {
                                 let (h, t) = old
                                     .map_or(([0.0; 3], false), |q| (old_hist[q], old_touched[q]));
                                 kept.j.push(j);
@@ -1073,6 +1064,17 @@ impl NeighborList {
         self.sync_derived();
         true
     }
+}
+
+/// Whether the pair of `xi` and `xj` (image code `sh` of `shifts`) lies closer than `rc`,
+/// with the displacement as the pair pass computes it (`x_i - x_j - shift`).
+#[inline]
+fn gap_below(xi: V3, xj: V3, shifts: &[V3], sh: u8, rc: f64) -> bool {
+    let mut d = sub(xi, xj);
+    if sh != NeighborList::NO_SHIFT {
+        d = sub(d, shifts[sh as usize]);
+    }
+    norm2(d) < rc * rc
 }
 
 /// The reverse index of a list (rows `row_start`, partners `jv`): per particle the

@@ -751,12 +751,7 @@ fn local_adds_keep_the_forces_and_the_bits_for_any_thread_count() {
         let l = m as f64 * a;
         let mut c = config(NormalKind::Hertz, [true, true, false], [l, l, 2.0 * l]);
         c.gravity = [0.0, 0.0, -9.81];
-        c.contact.stiffness = Some(7.3e7);
-        c.contact.restitution = None;
-        c.contact.damping = Some(2.0e5);
-        c.contact.tangential = TangentialKind::Mindlin;
-        c.contact.tangential_stiffness = Some(2.1e7);
-        c.contact.tangential_damping = Some(1.0e5);
+        hertz_mindlin(&mut c);
         if law == 1 {
             c.contact.rolling = RollingKind::Spring;
             c.contact.rolling_friction = 0.1;
