@@ -73,7 +73,8 @@ thread_local! {
     }));
 }
 
-/// What the retire step writes, and the running sums of the current row.
+/// What the retire step writes, and (compact layout) the running sums of the current
+/// row.
 struct Retire<'a> {
     base: usize,
     first: usize,
@@ -86,22 +87,17 @@ struct Retire<'a> {
 }
 
 impl Retire<'_> {
-    /// The current row's sums into the row sums: its own (full layout), or added to
-    /// what the chunk's earlier rows added to it (compact layout, the scalar pass's
-    /// `acc + own`).
+    /// The compact layout's current row: its sums added to what the chunk's earlier
+    /// rows added to it (the scalar pass's `acc + own`). (The full layout adds each
+    /// contact to its row's sums in place, and never opens a row here.)
     #[inline(always)]
-    fn close_row<const LA: bool>(&mut self) {
+    fn close_row(&mut self) {
         if self.row == usize::MAX {
             return;
         }
         let r = self.row - self.first;
-        if LA {
-            self.fsums[r] = add(self.fsums[r], self.f);
-            self.csums[r] = add(self.csums[r], self.c);
-        } else {
-            self.fsums[r] = self.f;
-            self.csums[r] = self.c;
-        }
+        self.fsums[r] = add(self.fsums[r], self.f);
+        self.csums[r] = add(self.csums[r], self.c);
     }
 }
 
@@ -129,7 +125,9 @@ pub(crate) unsafe fn lanes4_chunk<const LIN: bool, const LA: bool>(
     assert!(fsums.len() >= last - first && csums.len() >= last - first);
     assert!(last <= c.n && c.pos.len() >= c.n && c.radius.len() >= c.n);
     assert!(c.shifts.len() == 27);
-    // rows without a contact keep these zeros (the compact layout's adds start here)
+    // the row sums start here: rows without a contact keep these zeros, the full
+    // layout's rows add their contacts in place, the compact layout's rows add their
+    // own sums and their partners' in the chunk
     fsums[..last - first].fill([0.0; 3]);
     csums[..last - first].fill([0.0; 3]);
     QUEUE.with_borrow_mut(|q| {
@@ -241,7 +239,7 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
         }
     }
     flush::<LIN, LA>(c, q, true, out);
-    out.close_row::<LA>();
+    out.close_row();
 }
 
 /// Run the kernel on the queue's full batches of four (with `all`, also on the last,
@@ -505,16 +503,30 @@ unsafe fn kernel<const LIN: bool, const LA: bool>(
                 cross: cv,
             };
         }
-        // the row sums start from zero at each row, as in the scalar pass
-        if i != out.row {
-            out.close_row::<LA>();
-            out.row = i;
-            out.f = [0.0; 3];
-            out.c = [0.0; 3];
-        }
-        out.f = add(out.f, fv);
-        if adds_cross {
-            out.c = add(out.c, cv);
+        if LA {
+            // the row sums start from zero at each row, as in the scalar pass, and are
+            // added to what the chunk's earlier rows added (`acc + own`)
+            if i != out.row {
+                out.close_row();
+                out.row = i;
+                out.f = [0.0; 3];
+                out.c = [0.0; 3];
+            }
+            out.f = add(out.f, fv);
+            if adds_cross {
+                out.c = add(out.c, cv);
+            }
+        } else {
+            // full layout: the row's sums, zeroed before the scan, take each of its
+            // contacts in place (`(0 + f_1) + f_2 ...`, the scalar pass's running sum),
+            // with no branch on the change of row
+            let r = i - out.first;
+            let fs = out.fsums.get_unchecked_mut(r);
+            *fs = add(*fs, fv);
+            if adds_cross {
+                let cs = out.csums.get_unchecked_mut(r);
+                *cs = add(*cs, cv);
+            }
         }
     }
 }
