@@ -197,14 +197,23 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
             // the pair's slot (`LOCAL`: none, in the compact layout)
             let sa = *c.rev_pos.get_unchecked(k);
             let tq = touched.get_unchecked_mut(k - base);
-            if *tq && !t {
-                // a contact that ended since the last step: clear what it left
+            // a contact that ended since the last step (it was touching, it is apart):
+            // one branch, rarely taken. The two conditions are combined as bits and
+            // the result passed through an empty `asm!`, so that the compiler cannot
+            // split the test into a branch on each: the branch on `apart` alone would
+            // be as random as the contacts (a fifth of the bench bed's listed pairs
+            // are apart), and mispredicted about once per particle-step.
+            let mut ended = (*tq as u8) & (apart as u8);
+            // SAFETY: an empty instruction sequence that leaves the register as it is
+            std::arch::asm!("/* {0} */", inout(reg_byte) ended, options(pure, nomem, nostack, preserves_flags));
+            *tq = t;
+            if ended != 0 {
+                // clear what the contact left
                 *out.hist.get_unchecked_mut(k - base) = [0.0; 3];
                 if sa != LOCAL {
                     *c.pairs_ptr.0.add(sa as usize) = PairData::default();
                 }
             }
-            *tq = t;
             // what the kernel reads and writes for this pair, up to a queue's length
             // later: the partner's velocities and the pair's slot, the first and the
             // last byte of each record (a 24-byte record crosses a line boundary at 2
