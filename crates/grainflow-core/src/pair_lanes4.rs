@@ -159,7 +159,9 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
     out: &mut Retire<'_>,
     touched: &mut [bool],
 ) {
-    q.len = 0;
+    // the queue's length, kept in a register while the scan runs (and in the queue
+    // while the kernel runs)
+    let mut qlen = 0usize;
     let base = out.base;
     let pos = c.pos;
     let radius = c.radius;
@@ -234,21 +236,40 @@ unsafe fn scan<const LIN: bool, const LA: bool>(
                 _mm_prefetch::<_MM_HINT_T0>(ps.add(47));
             }
             // the entry is written either way; it stays in the queue where it touches
-            let n = q.len;
+            let n = qlen;
             *q.k.get_unchecked_mut(n) = k as u32;
             *q.i.get_unchecked_mut(n) = i as u32;
             *q.j.get_unchecked_mut(n) = j as u32;
             *q.dx.get_unchecked_mut(n) = dx[0];
             *q.dy.get_unchecked_mut(n) = dx[1];
             *q.dz.get_unchecked_mut(n) = dx[2];
-            q.len = n + t as usize;
-            if q.len == QCAP {
-                flush::<LIN, LA>(c, q, false, out);
+            qlen = n + t as usize;
+            if qlen == QCAP {
+                q.len = qlen;
+                flush_out_of_line::<LIN, LA>(c, q, out);
+                qlen = q.len;
             }
         }
     }
+    q.len = qlen;
     flush::<LIN, LA>(c, q, true, out);
     out.close_row();
+}
+
+/// The scan's flush of a full queue ([`flush`] without `all`), out of line: inlined, the
+/// kernel's registers pushed the scan's pointers and counters onto the stack, to be
+/// reloaded at every entry. The same bits; on the 80k bench bed (AMD EPYC Zen 3) the
+/// pair pass took 3.9 ns per particle-step less on 1 thread and 1.3 less on 2 (the
+/// means of 49 and 50 alternating windows of 30 steps in one 3000-step run; the same
+/// comparison of one variant against itself differed by 0.1 and 0.2 ns).
+#[inline(never)]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2")]
+unsafe fn flush_out_of_line<const LIN: bool, const LA: bool>(
+    c: &PairCtx<'_>,
+    q: &mut Queue,
+    out: &mut Retire<'_>,
+) {
+    flush::<LIN, LA>(c, q, false, out)
 }
 
 /// Run the kernel on the queue's full batches of four (with `all`, also on the last,
