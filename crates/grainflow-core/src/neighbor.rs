@@ -825,20 +825,17 @@ impl NeighborList {
         self.rev_pair = rev_pair;
         self.ref_pos = p.pos.clone();
         self.builds += 1;
-        self.outer_start = Vec::new();
-        self.outer_j = Vec::new();
-        self.outer_shift = Vec::new();
-        self.prune_pos = Vec::new();
+        self.drop_candidates();
         let mut pruned = false;
         if self.prune_applies() && self.prune_keeps(p, 16) <= self.prune_keep_max {
             self.outer_start = self.row_start.clone();
             self.outer_j = self.j.clone();
             self.outer_shift = self.shift.clone();
             pruned = self.prune_with(p, self.inner_skin, self.prune_keep_max);
-            if !pruned {
-                self.outer_start = Vec::new();
-                self.outer_j = Vec::new();
-                self.outer_shift = Vec::new();
+            if pruned {
+                self.prunes += 1;
+            } else {
+                self.drop_candidates();
             }
         }
         if !pruned {
@@ -914,20 +911,27 @@ impl NeighborList {
     /// pruned list gives the same bits as the full one.
     pub fn prune(&mut self, p: &ParticleSet) {
         self.prune_with(p, self.inner_skin, 1.0);
+        self.prunes += 1;
     }
 
     /// Give the list all of the build's candidates again and stop pruning until the next
     /// build (the same bits: as [`NeighborList::prune`], with an unbounded inner skin).
     pub fn unprune(&mut self, p: &ParticleSet) {
         self.prune_with(p, f64::INFINITY, 1.0);
-        self.prunes -= 1;
+        self.drop_candidates();
+    }
+
+    /// Forget the build's candidates and the prune positions: the list is then an
+    /// unpruned one ([`NeighborList::pruned`] is false).
+    fn drop_candidates(&mut self) {
         self.outer_start = Vec::new();
         self.outer_j = Vec::new();
         self.outer_shift = Vec::new();
         self.prune_pos = Vec::new();
     }
 
-    /// [`NeighborList::prune`] with inner skin `s_in`, unless it would keep more than
+    /// The list drawn from the candidates with inner skin `s_in` (the work of
+    /// [`NeighborList::prune`], which counts it), unless it would keep more than
     /// `keep_max` of the candidates: then the list is left as it is and false returned.
     fn prune_with(&mut self, p: &ParticleSet, s_in: f64, keep_max: f64) -> bool {
         let n = p.len();
@@ -1057,7 +1061,6 @@ impl NeighborList {
         self.rev_pair = rev_pair;
         self.prune_pos = pos.clone();
         self.prune_drift = drift.sqrt();
-        self.prunes += 1;
         // (no `place_on_huge_pages`: its collapse of the particles' pages costs more
         // than the prune itself, and the arrays made here take the blocks of the last
         // prune's, already on huge pages where the allocator is `mem::HugeAlloc`)
