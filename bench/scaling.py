@@ -10,6 +10,9 @@ Small beds repeat each measurement, best of up to 20 (see ``--work`` and
 swings that by 50 %. Every size is measured at least ``--min-repeat`` times (3): the
 machine's slow spells last seconds, as long as one window of the 1e6 bed, and the best of
 one window against the best of twenty would count the noise against the large beds.
+The windows are split over ``--rounds`` (3) rounds, each of which measures every size in
+turn (the peers too): a spell of tens of seconds, which once held all three windows of
+the 1e6 bed, then falls on one window of several sizes.
 The step count is the same for every size, so that every bed is still the dense stack
 when timed.
 With ``--peers`` (the default when ``lmp`` or ``liggghts`` is on PATH) each bed is also
@@ -23,7 +26,7 @@ every size); their share of the window is printed beside the cost, from the engi
 ``rebuild`` timer.
 
     python bench/scaling.py [--sizes 1000,10000,100000,1000000] [--steps 100] [--threads 1]
-                            [--min-repeat 3]
+                            [--min-repeat 3] [--rounds 3]
                             [--compact | --no-compact]
                             [--peers | --no-peers]
 """
@@ -185,6 +188,13 @@ def main() -> None:
         default=3,
         help="every size repeats the measurement at least this many times (best kept)",
     )
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="split each size's measurements over this many rounds, each of which takes "
+        "every size in turn (best kept over all)",
+    )
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument(
         "--compact",
@@ -208,77 +218,111 @@ def main() -> None:
     if args.probe_memory is not None:
         probe_memory(args.probe_memory, args.threads, args.steps, args.compact)
         return
-    rows = []
-    for n in [int(s) for s in args.sizes.split(",")]:
-        steps = args.steps
-        repeat = int(min(args.max_repeat, max(args.min_repeat, args.work // (n * steps))))
-        peer_ps: dict[str, float] = {}
-        peer_rss: dict[str, float] = {}
-        if args.peers:
-            with tempfile.TemporaryDirectory() as tmp:
-                peer_ps = run_peers_on(
-                    bed(n, args.threads),
-                    steps,
-                    Path(tmp),
-                    repeat,
-                    peer_rss if args.memory else None,
-                )
-        gf_mem = grainflow_memory(n, args.threads, steps, args.compact) if args.memory else None
-        t = float("inf")
-        t_build = 0.0
-        for _ in range(repeat):
-            sim = bed(n, args.threads, args.compact)
-            sim.prepare()
-            sim.run_steps(10)  # warm up
-            b0 = sim.engine.timers()["rebuild"]
-            t0 = time.perf_counter()
-            sim.run_steps(steps)
-            dt = time.perf_counter() - t0
-            if dt < t:
-                # the list builds inside the best window (the stack's settling moves
-                # every bed's particles alike, so each window holds the same builds)
-                t, t_build = dt, sim.engine.timers()["rebuild"] - b0
-        o = sim.observables()
-        with tempfile.TemporaryDirectory() as tmp:
-            w = H5MDWriter(
-                Path(tmp) / "f.h5",
-                dimension=3,
-                box_lo=sim.box[0],
-                box_hi=sim.box[1],
-                periodic=sim.box[2],
+    sizes = [int(s) for s in args.sizes.split(",")]
+    rows: list[dict] = []
+    # windows per size in all, and per round: the rounds take every size in turn, so a
+    # slow spell of the machine (tens of seconds) falls on one window of several sizes
+    # instead of on every window of one of them
+    rounds = max(1, args.rounds)
+    total = {
+        n: int(min(args.max_repeat, max(args.min_repeat, args.work // (n * args.steps))))
+        for n in sizes
+    }
+    per_round = {n: -(-total[n] // rounds) for n in sizes}
+    best: dict[int, tuple[float, float]] = {}
+    for rnd in range(rounds):
+        for k, n in enumerate(sizes):
+            steps = args.steps
+            first = rnd == 0
+            # the peers take their windows in the same rounds (best kept over all)
+            peer_ps: dict[str, float] = {} if first else rows[k]["peers"]
+            peer_rss: dict[str, float] = {} if first else rows[k]["peer_rss"]
+            if args.peers:
+                with tempfile.TemporaryDirectory() as tmp:
+                    got = run_peers_on(
+                        bed(n, args.threads),
+                        steps,
+                        Path(tmp),
+                        per_round[n],
+                        peer_rss if args.memory else None,
+                    )
+                for key, v in got.items():
+                    peer_ps[key] = max(v, peer_ps.get(key, 0.0))
+            gf_mem = (
+                grainflow_memory(n, args.threads, steps, args.compact)
+                if first and args.memory
+                else None
             )
-            arrays = {
-                k: sim.array(k)
-                for k in ("position", "velocity", "angular_velocity", "radius", "id")
-            }
-            t1 = time.perf_counter()
-            w.write_frame(sim.step, sim.time, arrays)
-            t_h5 = time.perf_counter() - t1
-            w.close()
-        rows.append(
-            {
-                "n": sim.n,
-                "steps": steps,
-                "repeat": repeat,
-                "ps": sim.n * steps / t,
-                "ns_per_ps": t / (sim.n * steps) * 1e9,
-                "build_ns_per_ps": t_build / (sim.n * steps) * 1e9,
-                "bytes_per_particle": sim.engine.memory_bytes / sim.n,
-                "memory": sim.engine.memory_breakdown(),
-                "list_pairs_per_particle": sim.engine.list_pairs / sim.n,
-                "contacts_per_particle": 2 * o["contact_count"] / sim.n,
-                "h5_frame_s": t_h5,
-                "peers": peer_ps,
-                "peer_rss": peer_rss,
-                "gf_mem": gf_mem,
-            }
-        )
-        r = rows[-1]
+            t, t_build = best.get(n, (float("inf"), 0.0))
+            for _ in range(per_round[n]):
+                sim = bed(n, args.threads, args.compact)
+                sim.prepare()
+                sim.run_steps(10)  # warm up
+                b0 = sim.engine.timers()["rebuild"]
+                t0 = time.perf_counter()
+                sim.run_steps(steps)
+                dt = time.perf_counter() - t0
+                if dt < t:
+                    # the list builds inside the best window (the stack's settling moves
+                    # every bed's particles alike, so each window holds the same builds)
+                    t, t_build = dt, sim.engine.timers()["rebuild"] - b0
+            best[n] = (t, t_build)
+            print(
+                f"[scaling] round {rnd + 1}/{rounds} N={sim.n}: best so far "
+                f"{t / (sim.n * steps) * 1e9:.1f} ns per particle-step",
+                flush=True,
+            )
+            if not first:
+                r = rows[k]
+                r["repeat"] += per_round[n]
+                r["ps"] = r["n"] * steps / t
+                r["ns_per_ps"] = t / (r["n"] * steps) * 1e9
+                r["build_ns_per_ps"] = t_build / (r["n"] * steps) * 1e9
+                continue
+            o = sim.observables()
+            with tempfile.TemporaryDirectory() as tmp:
+                w = H5MDWriter(
+                    Path(tmp) / "f.h5",
+                    dimension=3,
+                    box_lo=sim.box[0],
+                    box_hi=sim.box[1],
+                    periodic=sim.box[2],
+                )
+                arrays = {
+                    k: sim.array(k)
+                    for k in ("position", "velocity", "angular_velocity", "radius", "id")
+                }
+                t1 = time.perf_counter()
+                w.write_frame(sim.step, sim.time, arrays)
+                t_h5 = time.perf_counter() - t1
+                w.close()
+            rows.append(
+                {
+                    "n": sim.n,
+                    "steps": steps,
+                    "repeat": per_round[n],
+                    "ps": sim.n * steps / t,
+                    "ns_per_ps": t / (sim.n * steps) * 1e9,
+                    "build_ns_per_ps": t_build / (sim.n * steps) * 1e9,
+                    "bytes_per_particle": sim.engine.memory_bytes / sim.n,
+                    "memory": sim.engine.memory_breakdown(),
+                    "list_pairs_per_particle": sim.engine.list_pairs / sim.n,
+                    "contacts_per_particle": 2 * o["contact_count"] / sim.n,
+                    "h5_frame_s": t_h5,
+                    "peers": peer_ps,
+                    "peer_rss": peer_rss,
+                    "gf_mem": gf_mem,
+                }
+            )
+            del sim
+    for r in rows:
+        peer_ps, peer_rss, gf_mem = r["peers"], r["peer_rss"], r["gf_mem"]
         ratios = "  ".join(
             f"{k} {v:.3e} (grainflow/{k} {r['ps'] / v:.2f})" for k, v in peer_ps.items()
         )
         print(
-            f"N={r['n']:>8d}  {steps} steps best of {repeat}  {r['ps']:.3e} particle-steps/s  "
+            f"N={r['n']:>8d}  {r['steps']} steps best of {r['repeat']}  "
+            f"{r['ps']:.3e} particle-steps/s  "
             f"{r['ns_per_ps']:.1f} ns (list builds {r['build_ns_per_ps']:.1f})  "
             f"{r['bytes_per_particle']:.0f} B/particle  C={r['contacts_per_particle']:.2f}  "
             f"H5MD frame {r['h5_frame_s']:.3f} s  {ratios}",
