@@ -218,6 +218,7 @@ def parse_scenario(
     nb = top.table("neighbor", {})
     skin = nb.number("skin", None, positive=True)
     compact = nb.boolean("compact", None)
+    prune = nb.boolean("prune", True)
     nb.finish()
     gr = top.table("gravity", {})
     g = gr.vector("acceleration", dim, [0.0, 0.0, 0.0])
@@ -233,6 +234,7 @@ def parse_scenario(
         dt=None if dt == "auto" else dt,
         skin=skin,
         compact_pairs=compact,
+        prune_lists=prune,
         threads=threads,
         seed=seed,
         max_initial_overlap=max_ov,

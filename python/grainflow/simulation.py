@@ -88,6 +88,12 @@ class Simulation:
             dense bed, faster on beds beyond the cache, a little slower on beds that
             fit it. The contact forces that observers read for those pairs are
             evaluated again at the current state.
+        prune_lists: pruned neighbour lists (``[neighbor] prune``, default on): each
+            build keeps its candidates (the pairs within the skin), and between builds
+            the list the pair pass scans is drawn again from them with a tenth of the
+            skin, where that pays. The same results either way; off costs time and
+            memory on beds whose listed pairs are often apart (the 80k bench bed: 131
+            against 110 ns per particle-step, 586 against 506 B per particle).
         threads: worker threads, 0 = all cores. Results do not depend on it.
         seed: seed of the random placement.
         max_initial_overlap: largest accepted initial overlap / smaller radius.
@@ -105,6 +111,7 @@ class Simulation:
         dt: float | str | None = None,
         skin: float | None = None,
         compact_pairs: bool | None = None,
+        prune_lists: bool = True,
         threads: int = 0,
         seed: int = 1,
         max_initial_overlap: float = 0.05,
@@ -133,6 +140,9 @@ class Simulation:
         if compact_pairs is not None and not isinstance(compact_pairs, bool):
             raise ScenarioError("neighbor.compact", compact_pairs, "must be true or false")
         self._compact_pairs = compact_pairs
+        if not isinstance(prune_lists, bool):
+            raise ScenarioError("neighbor.prune", prune_lists, "must be true or false")
+        self._prune_lists = prune_lists
         self._threads = int(threads)
         self._max_initial_overlap = float(max_initial_overlap)
         self.rng = np.random.default_rng(seed)
@@ -619,6 +629,11 @@ class Simulation:
             title="grainflow state",
         )
 
+    @property
+    def prune_lists(self) -> bool:
+        """Whether the neighbour list is pruned between builds (``[neighbor] prune``)."""
+        return self._prune_lists
+
     # ------------------------------------------------------------------ engine
     def engine_config(self) -> dict[str, Any]:
         """The configuration sent to the Rust engine (JSON-able)."""
@@ -646,6 +661,9 @@ class Simulation:
                 self._engine = _core.Engine(json.dumps(self.engine_config()))
             except ValueError as e:
                 raise _core_error(e) from None
+            # an engine setting outside the configuration (and so outside the engine's
+            # checkpoint bytes): the checkpoint's metadata keeps it
+            self._engine.prune_lists = self._prune_lists
             pending, self._pending = self._pending, []
             for b in pending:
                 self._push(b)
@@ -817,6 +835,7 @@ class Simulation:
     def _meta(self) -> dict[str, Any]:
         return {
             "config": self.engine_config(),
+            "prune_lists": self._prune_lists,
             "seed": self.seed,
             "scenario": self.scenario,
             # where the placement generator stands: particles placed after a restart
@@ -860,6 +879,7 @@ class Simulation:
             dt=c["dt"],
             skin=c["skin"],
             compact_pairs=c.get("compact_pairs"),
+            prune_lists=meta.get("prune_lists", True),
             threads=c["threads"] if threads is None else threads,
             seed=meta["seed"],
             max_initial_overlap=c["max_initial_overlap"],
@@ -872,6 +892,7 @@ class Simulation:
         if "rng_state" in meta:
             sim.rng.bit_generator.state = meta["rng_state"]
         sim._engine = _core.Engine.from_checkpoint(data, sim._threads)
+        sim._engine.prune_lists = sim._prune_lists
         return sim, extra
 
     # ------------------------------------------------------------------ scenarios
