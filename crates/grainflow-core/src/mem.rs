@@ -37,19 +37,19 @@ pub fn advise_huge<T>(v: &[T]) {
 pub static HUGE_PAGES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
 
 /// A global allocator for programs built on the engine: allocations of 1 MiB or more are
-/// rounded up to a size class of whole 2 MiB pages ([`size_class`]), aligned to 2 MiB and
+/// rounded up to a size class of whole 2 MiB pages (`size_class`), aligned to 2 MiB and
 /// advised onto huge pages before first use (so also arrays of 1 to 4 MiB, such as the
 /// particles' state of an 80k bed, get whole huge pages); everything else goes to the
 /// system allocator unchanged. The choice depends on the size alone, so `dealloc` and
 /// `realloc` see the same layout.
 ///
 /// Freed large blocks are kept for reuse by a later request of the same class
-/// ([`Reuse`]): a neighbour-list build allocates the new list and the permuted particle
+/// (`Reuse`): a neighbour-list build allocates the new list and the permuted particle
 /// arrays (about 550 MB on a bed of 1e6 particles) and then frees the old ones, and
 /// memory fresh from the system has to be faulted in and zeroed page by page (on this
 /// project's virtual machine the first build after the set-up cost 1200 ns per particle
 /// at 1e6 particles, later ones 350 to 420 ns). While kept, a block is advised as free
-/// to reclaim (`MADV_FREE`, see [`advise_lazy_free`]), so the kernel can take it back
+/// to reclaim (`MADV_FREE`, see `advise_lazy_free`), so the kernel can take it back
 /// when short of memory.
 pub struct HugeAlloc;
 

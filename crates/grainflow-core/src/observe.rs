@@ -220,7 +220,7 @@ impl Engine {
     }
 
     /// Compute the observables at the current state. The particles are summed in blocks
-    /// of [`OBS_BLOCK`] (in parallel), and the blocks' sums in block order: the same
+    /// of `OBS_BLOCK` (in parallel), and the blocks' sums in block order: the same
     /// bits for any thread count.
     pub fn observables(&self) -> Observables {
         let p = &self.particles;

@@ -102,7 +102,7 @@ impl Drop for Pool {
 /// A rayon fork-join hands each pass to a worker that has gone to sleep since the last
 /// pass when it ran out of work first; on this project's virtual machine waking it takes
 /// tens of microseconds, twice per step. These helpers spin between passes instead (for
-/// at most [`SPIN`], yielding the core every 64 spins so that a thread with work can run
+/// at most `SPIN`, yielding the core every 64 spins so that a thread with work can run
 /// where there are more threads than cores; then they park until the next pass, as
 /// between runs), as MPI ranks poll. Each thread works on a contiguous part of the
 /// chunks and then takes the others' remaining chunks from the back, so a slower core

@@ -133,7 +133,7 @@ pub struct Engine {
     #[serde(skip, default = "yes")]
     pub lanes: bool,
     /// Skip, per gather chunk, the walls that none of its particles can reach in the
-    /// step (see [`Engine::chunk_boxes`]); off for comparisons. Not part of the state
+    /// step (see `Engine::chunk_boxes`); off for comparisons. Not part of the state
     /// (the same bits either way).
     #[serde(skip, default = "yes")]
     pub wall_cull: bool,
@@ -1405,7 +1405,7 @@ impl Engine {
     }
 
     /// How many gather blocks the next evaluation runs in lanes (see
-    /// [`tail_in_lanes`]), at the current state: a diagnostic.
+    /// `tail_in_lanes`), at the current state: a diagnostic.
     pub fn gather_lane_blocks(&mut self) -> usize {
         if self.gather_lanes_on() {
             self.chunks_free_of_walls()
