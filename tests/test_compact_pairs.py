@@ -15,6 +15,7 @@ import pytest
 
 from grainflow import ScenarioError, Simulation
 from grainflow.scenario import parse_scenario
+from helpers import bench_law
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -37,16 +38,7 @@ def bed(compact: bool, threads: int = 1) -> Simulation:
         threads=threads,
         compact_pairs=compact,
     )
-    sim.add_material("bead", 2500.0, 1e8, 0.3)
-    sim.set_contact(
-        "hertz",
-        stiffness=7.3e7,
-        damping=2e5,
-        tangential="mindlin",
-        tangential_stiffness=2.1e7,
-        tangential_damping=1e5,
-        friction=0.5,
-    )
+    bench_law(sim)
     sim.add_wall([0, 0, 0], [0, 0, 1], "bead")
     g = (np.indices((side, side, layers)).reshape(3, -1).T + 0.5) * a
     v = np.random.default_rng(3).uniform(-0.05, 0.05, g.shape)

@@ -15,6 +15,7 @@ import pytest
 
 from grainflow import ScenarioError, Simulation
 from grainflow.scenario import parse_scenario
+from helpers import bench_law
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,16 +41,7 @@ def gas(prune: bool, threads: int = 1) -> Simulation:
         threads=threads,
         prune_lists=prune,
     )
-    sim.add_material("bead", 2500.0, 1e8, 0.3)
-    sim.set_contact(
-        "hertz",
-        stiffness=7.3e7,
-        damping=2e5,
-        tangential="mindlin",
-        tangential_stiffness=2.1e7,
-        tangential_damping=1e5,
-        friction=0.5,
-    )
+    bench_law(sim)
     sim.add_particles(radii, pts, rng.normal(0.0, 0.1, (n, 3)))
     return sim
 
