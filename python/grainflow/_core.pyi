@@ -81,7 +81,8 @@ class Engine:
         worker count (0 = all cores); results do not depend on it.
 
         Raises:
-            RuntimeError: bad header (not ``GFCKPT07``) or undecodable bytes.
+            RuntimeError: bad header (not ``GFCKPT07``; a checkpoint of another format
+                version is named as such) or undecodable bytes.
         """
 
     def checkpoint(self) -> bytes:

@@ -26,6 +26,15 @@ impl Engine {
     /// Restore a state written by [`Engine::to_checkpoint`]; `threads` as in
     /// [`Engine::set_threads`].
     pub fn from_checkpoint(bytes: &[u8], threads: usize) -> Result<Engine> {
+        if bytes.len() >= 8 && bytes[..6] == MAGIC[..6] && bytes[..8] != MAGIC[..] {
+            // a checkpoint of another format version: name both
+            return Err(Error::Checkpoint(format!(
+                "checkpoint format {} cannot be read by this build, which reads format {} \
+                 (the engine state's layout changed between them); rerun from the scenario",
+                String::from_utf8_lossy(&bytes[6..8]),
+                String::from_utf8_lossy(&MAGIC[6..8]),
+            )));
+        }
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
             return Err(Error::Checkpoint(
                 "not a grainflow checkpoint (bad header)".into(),

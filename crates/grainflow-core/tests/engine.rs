@@ -253,6 +253,17 @@ fn checkpoint_restart_is_bit_for_bit() {
     assert_eq!(a.particles.omega, c.particles.omega);
     assert_eq!(a.observables(), c.observables());
     assert!(Engine::from_checkpoint(b"garbage!", 1).is_err());
+    // a checkpoint of another format version says which one it is and which one is read
+    let mut old = bytes.clone();
+    old[6..8].copy_from_slice(b"06");
+    let msg = match Engine::from_checkpoint(&old, 1) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("a checkpoint of format 06 was read"),
+    };
+    assert!(
+        msg.contains("format 06") && msg.contains("format 07"),
+        "{msg}"
+    );
 }
 
 /// issue 4 regression: a contact whose history was carried over a neighbour-list rebuild
