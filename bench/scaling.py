@@ -169,6 +169,36 @@ def bed(n: int, threads: int, compact: bool | None = None) -> Simulation:
     return sim
 
 
+def describe(sim: Simulation) -> dict:
+    """What a measured bed shows besides its time: its size, the engine's memory (in all,
+    by array), listed pairs and contacts per particle, and the time to write one H5MD
+    frame of it (position, velocity, spin, radius, id)."""
+    o = sim.observables()
+    with tempfile.TemporaryDirectory() as tmp:
+        w = H5MDWriter(
+            Path(tmp) / "f.h5",
+            dimension=3,
+            box_lo=sim.box[0],
+            box_hi=sim.box[1],
+            periodic=sim.box[2],
+        )
+        arrays = {
+            k: sim.array(k) for k in ("position", "velocity", "angular_velocity", "radius", "id")
+        }
+        t1 = time.perf_counter()
+        w.write_frame(sim.step, sim.time, arrays)
+        t_h5 = time.perf_counter() - t1
+        w.close()
+    return {
+        "n": sim.n,
+        "bytes_per_particle": sim.engine.memory_bytes / sim.n,
+        "memory": sim.engine.memory_breakdown(),
+        "list_pairs_per_particle": sim.engine.list_pairs / sim.n,
+        "contacts_per_particle": 2 * o["contact_count"] / sim.n,
+        "h5_frame_s": t_h5,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1000,10000,100000,1000000")
@@ -219,7 +249,6 @@ def main() -> None:
         probe_memory(args.probe_memory, args.threads, args.steps, args.compact)
         return
     sizes = [int(s) for s in args.sizes.split(",")]
-    rows: list[dict] = []
     # windows per size in all, and per round: the rounds take every size in turn, so a
     # slow spell of the machine (tens of seconds) falls on one window of several sizes
     # instead of on every window of one of them
@@ -229,92 +258,65 @@ def main() -> None:
         for n in sizes
     }
     per_round = {n: -(-total[n] // rounds) for n in sizes}
-    best: dict[int, tuple[float, float]] = {}
+    # per size: the best window (its time and the list builds inside it), the peers'
+    # best rates and peak memory, and what the first round's last bed showed
+    best = {n: (float("inf"), 0.0) for n in sizes}
+    peer_ps: dict[int, dict[str, float]] = {n: {} for n in sizes}
+    peer_rss: dict[int, dict[str, float]] = {n: {} for n in sizes}
+    shown: dict[int, dict] = {}
     for rnd in range(rounds):
-        for k, n in enumerate(sizes):
-            steps = args.steps
-            first = rnd == 0
-            # the peers take their windows in the same rounds (best kept over all)
-            peer_ps: dict[str, float] = {} if first else rows[k]["peers"]
-            peer_rss: dict[str, float] = {} if first else rows[k]["peer_rss"]
+        for n in sizes:
             if args.peers:
+                # the peers take their windows in the same rounds (best kept over all)
                 with tempfile.TemporaryDirectory() as tmp:
                     got = run_peers_on(
                         bed(n, args.threads),
-                        steps,
+                        args.steps,
                         Path(tmp),
                         per_round[n],
-                        peer_rss if args.memory else None,
+                        peer_rss[n] if args.memory else None,
                     )
                 for key, v in got.items():
-                    peer_ps[key] = max(v, peer_ps.get(key, 0.0))
-            gf_mem = (
-                grainflow_memory(n, args.threads, steps, args.compact)
-                if first and args.memory
-                else None
-            )
-            t, t_build = best.get(n, (float("inf"), 0.0))
+                    peer_ps[n][key] = max(v, peer_ps[n].get(key, 0.0))
             for _ in range(per_round[n]):
                 sim = bed(n, args.threads, args.compact)
                 sim.prepare()
                 sim.run_steps(10)  # warm up
                 b0 = sim.engine.timers()["rebuild"]
                 t0 = time.perf_counter()
-                sim.run_steps(steps)
+                sim.run_steps(args.steps)
                 dt = time.perf_counter() - t0
-                if dt < t:
-                    # the list builds inside the best window (the stack's settling moves
-                    # every bed's particles alike, so each window holds the same builds)
-                    t, t_build = dt, sim.engine.timers()["rebuild"] - b0
-            best[n] = (t, t_build)
+                # with the list builds inside the window (the stack's settling moves
+                # every bed's particles alike, so each window holds the same builds)
+                best[n] = min(best[n], (dt, sim.engine.timers()["rebuild"] - b0))
             print(
                 f"[scaling] round {rnd + 1}/{rounds} N={sim.n}: best so far "
-                f"{t / (sim.n * steps) * 1e9:.1f} ns per particle-step",
+                f"{best[n][0] / (sim.n * args.steps) * 1e9:.1f} ns per particle-step",
                 flush=True,
             )
-            if not first:
-                r = rows[k]
-                r["repeat"] += per_round[n]
-                r["ps"] = r["n"] * steps / t
-                r["ns_per_ps"] = t / (r["n"] * steps) * 1e9
-                r["build_ns_per_ps"] = t_build / (r["n"] * steps) * 1e9
-                continue
-            o = sim.observables()
-            with tempfile.TemporaryDirectory() as tmp:
-                w = H5MDWriter(
-                    Path(tmp) / "f.h5",
-                    dimension=3,
-                    box_lo=sim.box[0],
-                    box_hi=sim.box[1],
-                    periodic=sim.box[2],
+            if rnd == 0:
+                gf_mem = (
+                    grainflow_memory(n, args.threads, args.steps, args.compact)
+                    if args.memory
+                    else None
                 )
-                arrays = {
-                    k: sim.array(k)
-                    for k in ("position", "velocity", "angular_velocity", "radius", "id")
-                }
-                t1 = time.perf_counter()
-                w.write_frame(sim.step, sim.time, arrays)
-                t_h5 = time.perf_counter() - t1
-                w.close()
-            rows.append(
-                {
-                    "n": sim.n,
-                    "steps": steps,
-                    "repeat": per_round[n],
-                    "ps": sim.n * steps / t,
-                    "ns_per_ps": t / (sim.n * steps) * 1e9,
-                    "build_ns_per_ps": t_build / (sim.n * steps) * 1e9,
-                    "bytes_per_particle": sim.engine.memory_bytes / sim.n,
-                    "memory": sim.engine.memory_breakdown(),
-                    "list_pairs_per_particle": sim.engine.list_pairs / sim.n,
-                    "contacts_per_particle": 2 * o["contact_count"] / sim.n,
-                    "h5_frame_s": t_h5,
-                    "peers": peer_ps,
-                    "peer_rss": peer_rss,
-                    "gf_mem": gf_mem,
-                }
-            )
+                shown[n] = describe(sim) | {"gf_mem": gf_mem}
             del sim
+    rows = []
+    for n in sizes:
+        (t, t_build), m = best[n], shown[n]["n"] * args.steps
+        rows.append(
+            shown[n]
+            | {
+                "steps": args.steps,
+                "repeat": per_round[n] * rounds,
+                "ps": m / t,
+                "ns_per_ps": t / m * 1e9,
+                "build_ns_per_ps": t_build / m * 1e9,
+                "peers": peer_ps[n],
+                "peer_rss": peer_rss[n],
+            }
+        )
     for r in rows:
         peer_ps, peer_rss, gf_mem = r["peers"], r["peer_rss"], r["gf_mem"]
         ratios = "  ".join(

@@ -649,6 +649,7 @@ class Simulation:
             "dt": self._dt,
             "skin": self._skin,
             "compact_pairs": self._compact_pairs,
+            "prune_lists": self._prune_lists,
             "max_initial_overlap": self._max_initial_overlap,
             "threads": self._threads,
         }
@@ -661,9 +662,6 @@ class Simulation:
                 self._engine = _core.Engine(json.dumps(self.engine_config()))
             except ValueError as e:
                 raise _core_error(e) from None
-            # an engine setting outside the configuration (and so outside the engine's
-            # checkpoint bytes): the checkpoint's metadata keeps it
-            self._engine.prune_lists = self._prune_lists
             pending, self._pending = self._pending, []
             for b in pending:
                 self._push(b)
@@ -835,7 +833,6 @@ class Simulation:
     def _meta(self) -> dict[str, Any]:
         return {
             "config": self.engine_config(),
-            "prune_lists": self._prune_lists,
             "seed": self.seed,
             "scenario": self.scenario,
             # where the placement generator stands: particles placed after a restart
@@ -879,7 +876,7 @@ class Simulation:
             dt=c["dt"],
             skin=c["skin"],
             compact_pairs=c.get("compact_pairs"),
-            prune_lists=meta.get("prune_lists", True),
+            prune_lists=c.get("prune_lists", True),
             threads=c["threads"] if threads is None else threads,
             seed=meta["seed"],
             max_initial_overlap=c["max_initial_overlap"],
@@ -892,7 +889,6 @@ class Simulation:
         if "rng_state" in meta:
             sim.rng.bit_generator.state = meta["rng_state"]
         sim._engine = _core.Engine.from_checkpoint(data, sim._threads)
-        sim._engine.prune_lists = sim._prune_lists
         return sim, extra
 
     # ------------------------------------------------------------------ scenarios

@@ -26,7 +26,12 @@ impl Engine {
     /// Restore a state written by [`Engine::to_checkpoint`]; `threads` as in
     /// [`Engine::set_threads`].
     pub fn from_checkpoint(bytes: &[u8], threads: usize) -> Result<Engine> {
-        if bytes.len() >= 8 && bytes[..6] == MAGIC[..6] && bytes[..8] != MAGIC[..] {
+        if bytes.len() < 8 || bytes[..6] != MAGIC[..6] {
+            return Err(Error::Checkpoint(
+                "not a grainflow checkpoint (bad header)".into(),
+            ));
+        }
+        if bytes[..8] != MAGIC[..] {
             // a checkpoint of another format version: name both
             return Err(Error::Checkpoint(format!(
                 "checkpoint format {} cannot be read by this build, which reads format {} \
@@ -35,13 +40,10 @@ impl Engine {
                 String::from_utf8_lossy(&MAGIC[6..8]),
             )));
         }
-        if bytes.len() < 8 || &bytes[..8] != MAGIC {
-            return Err(Error::Checkpoint(
-                "not a grainflow checkpoint (bad header)".into(),
-            ));
-        }
         let mut e: Engine =
             bincode::deserialize(&bytes[8..]).map_err(|e| Error::Checkpoint(e.to_string()))?;
+        // not part of the state: from the configuration, as at construction
+        e.prune_lists = e.config.prune_lists.unwrap_or(true);
         e.nlist.sync_derived();
         e.nlist.place_on_huge_pages(&e.particles);
         e.set_threads(threads)?;

@@ -290,6 +290,12 @@ pub struct EngineConfig {
     /// slower on beds that fit the cache).
     #[serde(default)]
     pub compact_pairs: Option<bool>,
+    /// Pruned neighbour lists (`[neighbor] prune`; [`crate::sim::Engine::prune_lists`],
+    /// which it sets at construction and at a restore): a build keeps its candidates and
+    /// the list the pair pass scans is drawn from them with a tenth of the skin between
+    /// builds. The same bits either way. `None`: on.
+    #[serde(default)]
+    pub prune_lists: Option<bool>,
     /// Largest initial overlap accepted, as a fraction of the smaller radius.
     #[serde(default = "default_overlap")]
     pub max_initial_overlap: f64,

@@ -160,8 +160,9 @@ pub struct Engine {
     #[serde(skip, default = "yes")]
     pub front_prefetch: bool,
     /// Prune the neighbour list between builds to the pairs within an inner skin
-    /// ([`INNER_SKIN`] times the skin) of each other (`NeighborList::prune`); off for
-    /// comparisons. The same bits either way. Read at each list build.
+    /// ([`INNER_SKIN`] times the skin) of each other (`NeighborList::prune`). The same
+    /// bits either way. Read at each list build; set from `EngineConfig::prune_lists`
+    /// at construction and at a restore.
     #[serde(skip, default = "yes")]
     pub prune_lists: bool,
     /// A build prunes its list only if that keeps at most this share of its candidates
@@ -366,7 +367,7 @@ impl Engine {
             stream_sums: None,
             lanes4_only: false,
             front_prefetch: true,
-            prune_lists: true,
+            prune_lists: config.prune_lists.unwrap_or(true),
             prune_keep_max: crate::neighbor::PRUNE_KEEP_MAX,
             prune_payback: crate::neighbor::PRUNE_PAYBACK,
             plain_gather: true,

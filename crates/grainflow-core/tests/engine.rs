@@ -39,6 +39,7 @@ fn config(normal: NormalKind, periodic: [bool; 3], hi: [f64; 3]) -> EngineConfig
         dt: None,
         skin: None,
         compact_pairs: None,
+        prune_lists: None,
         max_initial_overlap: 0.05,
         threads: 1,
     }
